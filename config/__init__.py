@@ -1,0 +1,1 @@
+"""Shipped YAML configs, installed as package data (hypergoal._config)."""

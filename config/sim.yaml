@@ -1,0 +1,22 @@
+# The simulated tabletop. Every number the sim, the experts and the collector use lives here.
+control_hz: 20
+sim_dt_s: 0.002
+camera:
+  name: front
+  width_px: 128
+  height_px: 128
+  fovy_deg: 42.0
+  pos_m: [1.05, 0.0, 0.8]
+  lookat_m: [0.48, 0.0, 0.05]
+render:
+  shadow_size_px: 1024
+  offscreen_samples: 0
+expert:
+  speed_m_s: 0.25          # carrot speed along the waypoint path
+  accel_m_s2: 0.8          # ramp of the carrot speed at start and end of a move
+  blend_radius_m: 0.04     # corners of the waypoint path are rounded, never stopped at
+  ik_damping: 0.05
+  ik_iterations: 4
+  settle_s: 0.6            # arm holds home at the end so the goal frame is at rest
+  grasp_dwell_s: 0.5       # gripper closes/opens while the hand is still
+max_episode_s: 20.0

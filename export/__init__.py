@@ -1,0 +1,1 @@
+"""hypergoal-export: checkpoint to ONNX bundle (issue: export)."""

@@ -1,0 +1,1 @@
+"""Torch-free runtime: Policy, control loop, safety filter, goal detection (issue: runtime)."""

@@ -1,0 +1,74 @@
+"""One scripted-expert episode: plan, execute (optionally with DART noise), record every frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hypergoal.sim_bridge.expert import ExpertTrajectory
+from hypergoal.sim_bridge.sim_arm import SimArm
+
+
+@dataclass
+class Episode:
+    """Per-frame arrays of one demo (T frames). Action t is the expert's clean target given observation t.
+
+    images (T, H, W, 3) uint8; joint_pos (T, 7) [rad]; gripper (T, 1) opening; actions (T, 8) = 7 joint targets
+    [rad] + gripper opening command; eef_pos (T, 3) [m]; object_pos (T, 3K) [m]; grasp (T, 1); success (T,) bool.
+    """
+
+    task: str
+    difficulty: str
+    seed: int
+    target: int
+    action_noise_rad: float
+    images: np.ndarray
+    joint_pos: np.ndarray
+    gripper: np.ndarray
+    actions: np.ndarray
+    eef_pos: np.ndarray
+    object_pos: np.ndarray
+    grasp: np.ndarray
+    success: np.ndarray
+
+    @property
+    def succeeded(self) -> bool:
+        return bool(self.success[-1])
+
+    @property
+    def num_samples(self) -> int:
+        return len(self.actions)
+
+
+def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, action_noise_rad: float = 0.0) -> Episode:
+    """Run the scripted expert on the scene ``seed`` determines. The arm executes target + N(0, sigma) per joint
+    (DART), the stored action is the clean target; the noise stream is seeded by ``seed`` too."""
+    obs = arm.reset(task, difficulty, seed)
+    expert = ExpertTrajectory(arm.model, arm.robot, arm.cfg.expert, arm.cfg.control_dt_s)
+    plan = arm.task.plan(arm.model, arm.data, arm.scene)
+    actions = expert.expand(plan, obs.joint_pos_rad, obs.gripper)
+    actions = actions[: arm.cfg.max_episode_steps]
+    noise_rng = np.random.default_rng([seed, 104729])
+    frames: dict[str, list] = {k: [] for k in ("images", "joint_pos", "gripper", "eef_pos", "object_pos", "grasp",
+                                               "success")}
+    for action in actions:
+        priv = arm.privileged()
+        frames["images"].append(obs.image)
+        frames["joint_pos"].append(obs.joint_pos_rad)
+        frames["gripper"].append([obs.gripper])
+        frames["eef_pos"].append(priv["eef_pos"])
+        frames["object_pos"].append(priv["object_pos"].ravel())
+        frames["grasp"].append(priv["grasp"])
+        frames["success"].append(arm.success())
+        executed = action[:7] + (noise_rng.normal(0.0, action_noise_rad, 7) if action_noise_rad > 0 else 0.0)
+        arm.apply(executed, float(action[7]))
+        obs = arm.observe()
+    frames["success"][-1] = arm.success()  # judged on the state the last action left
+    arrays = {k: np.asarray(v) for k, v in frames.items()}
+    return Episode(task=task, difficulty=difficulty, seed=seed, target=arm.scene.target,
+                   action_noise_rad=action_noise_rad, actions=actions.astype(np.float32),
+                   images=arrays["images"].astype(np.uint8), joint_pos=arrays["joint_pos"].astype(np.float32),
+                   gripper=arrays["gripper"].astype(np.float32), eef_pos=arrays["eef_pos"].astype(np.float32),
+                   object_pos=arrays["object_pos"].astype(np.float32), grasp=arrays["grasp"].astype(np.float32),
+                   success=arrays["success"].astype(bool))

@@ -1,0 +1,197 @@
+"""SimArm: the simulated Panda tabletop, used in-process by the runtime and as the bridge process's arm."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hypergoal.config import SimConfig, load_sim_config
+from hypergoal.robot import RobotDescription, load_robot
+from hypergoal.sim_bridge import constants as C
+from hypergoal.sim_bridge.scene import build_model
+from hypergoal.sim_bridge.tasks import Scene, Task, check_difficulty, get_task
+
+RESET_SETTLE_S = 0.3
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the arm reports each tick: camera frame (H, W, 3) uint8, joint positions (7,) [rad],
+    gripper opening fraction in [0, 1] (1 = open), simulated time [s]."""
+
+    image: np.ndarray
+    joint_pos_rad: np.ndarray
+    gripper: float
+    time_s: float
+
+
+@dataclass(frozen=True)
+class CameraPerturbation:
+    """Optional camera degradations for robustness evaluation (all off by default).
+
+    ``pixel_noise_std``: Gaussian noise on pixel values [0-255 units]; ``brightness``: each episode's image gain is
+    drawn from [1 - b, 1 + b]; ``pose_jitter_m`` / ``pose_jitter_rad``: per-episode camera offset bounds.
+    """
+
+    pixel_noise_std: float = 0.0
+    brightness: float = 0.0
+    pose_jitter_m: float = 0.0
+    pose_jitter_rad: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        return any(v > 0 for v in (self.pixel_noise_std, self.brightness, self.pose_jitter_m, self.pose_jitter_rad))
+
+
+class SimArm:
+    """A position-controlled 7-DoF arm with a parallel gripper on a tabletop with one of the tasks.
+
+    ``reset(task, difficulty, seed)`` builds (once per task) and randomises the scene; ``apply`` sets joint targets
+    and advances one control period; ``observe`` renders the front camera.
+    """
+
+    def __init__(self, *, sim_config: SimConfig | None = None, robot: RobotDescription | None = None,
+                 camera_perturbation: CameraPerturbation | None = None):
+        self.cfg = sim_config or load_sim_config()
+        self.robot = robot or load_robot("panda")
+        self.perturbation = camera_perturbation or CameraPerturbation()
+        self._models: dict[str, tuple[mujoco.MjModel, mujoco.MjData, mujoco.Renderer]] = {}
+        self.task: Task | None = None
+        self.scene: Scene | None = None
+        self._camera_rng = np.random.default_rng(0)
+        self._gain = 1.0
+
+    # -- scene -------------------------------------------------------------------------------------------------
+    def reset(self, task: str, difficulty: str, seed: int) -> Observation:
+        """Put the arm home and the objects where ``seed`` says; returns the first observation."""
+        check_difficulty(difficulty)
+        self.task = get_task(task)
+        if task not in self._models:
+            model = build_model(self.cfg, self.task.add_objects)
+            data = mujoco.MjData(model)
+            renderer = mujoco.Renderer(model, self.cfg.camera.height_px, self.cfg.camera.width_px)
+            self._models[task] = (model, data, renderer)
+            self._camera_home = (model.cam_pos.copy(), model.cam_quat.copy())
+        self.model, self.data, self._renderer = self._models[task]
+        self._arm_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.ARM_JOINTS])
+        self._finger_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.FINGER_JOINTS])
+        self._arm_act = np.array([self.model.actuator(f"panda0_joint{i}").id for i in range(1, 8)])
+        self._finger_act = np.array([self.model.actuator(a).id for a in C.FINGER_ACTUATORS])
+        self._tcp = self.model.site(C.TCP_SITE).id
+        self._finger_bodies = {self.model.body(b).id for b in C.FINGER_BODIES}
+        self._grasp_geoms = {self.model.geom(g).id for g in getattr(self.task, "grasp_geoms", ())}
+
+        self.scene = self.task.make_scene(difficulty, seed)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._arm_qadr] = self.robot.home_rad
+        self.data.qpos[self._finger_qadr] = C.FINGER_TRAVEL_M
+        self.task.apply(self.model, self.data, self.scene)
+        self._set_camera(seed)
+        self._set_ctrl(np.asarray(self.robot.home_rad), 1.0)
+        mujoco.mj_forward(self.model, self.data)
+        for _ in range(int(round(RESET_SETTLE_S / self.cfg.sim_dt_s))):
+            mujoco.mj_step(self.model, self.data)
+        self.data.time = 0.0
+        return self.observe()
+
+    def _set_camera(self, seed: int) -> None:
+        p = self.perturbation
+        self._camera_rng = np.random.default_rng([seed, 7919])
+        cam = self.model.camera(self.cfg.camera.name).id
+        pos0, quat0 = self._camera_home
+        self.model.cam_pos[cam] = pos0[cam] + self._camera_rng.uniform(-p.pose_jitter_m, p.pose_jitter_m, 3)
+        axis_angle = self._camera_rng.uniform(-p.pose_jitter_rad, p.pose_jitter_rad, 3)
+        dquat = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(dquat, axis_angle / (np.linalg.norm(axis_angle) + 1e-12),
+                                  float(np.linalg.norm(axis_angle)))
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, dquat, quat0[cam])
+        self.model.cam_quat[cam] = quat
+        self._gain = 1.0 + self._camera_rng.uniform(-p.brightness, p.brightness)
+
+    # -- arm ---------------------------------------------------------------------------------------------------
+    def _set_ctrl(self, joint_targets_rad: np.ndarray, gripper: float) -> None:
+        self.data.ctrl[self._arm_act] = joint_targets_rad
+        self.data.ctrl[self._finger_act] = gripper * C.FINGER_TRAVEL_M
+
+    def apply(self, joint_targets_rad: np.ndarray, gripper: float) -> tuple[np.ndarray, float]:
+        """Command joint targets (7,) [rad] and gripper opening [0, 1], then advance one control period.
+
+        Targets are clipped to the actuator ranges; a non-finite command is ignored (the arm holds its previous
+        targets). Returns the (joint targets, gripper) actually applied.
+        """
+        self._require_reset()
+        targets = np.asarray(joint_targets_rad, dtype=float)
+        if targets.shape != (7,):
+            raise ValueError(f"joint_targets_rad must have shape (7,), got {targets.shape}.")
+        if np.all(np.isfinite(targets)) and np.isfinite(gripper):
+            lo, hi = self.model.actuator_ctrlrange[self._arm_act].T
+            self._set_ctrl(np.clip(targets, lo, hi), float(np.clip(gripper, 0.0, 1.0)))
+        for _ in range(self.cfg.substeps):
+            mujoco.mj_step(self.model, self.data)
+        return self.data.ctrl[self._arm_act].copy(), float(self.data.ctrl[self._finger_act[0]] / C.FINGER_TRAVEL_M)
+
+    def joint_pos_rad(self) -> np.ndarray:
+        """Measured arm joint positions, shape (7,) [rad]."""
+        return self.data.qpos[self._arm_qadr].copy()
+
+    def gripper_opening(self) -> float:
+        """Measured gripper opening as a fraction of the full 8 cm."""
+        return float(np.sum(self.data.qpos[self._finger_qadr]) / (2 * C.FINGER_TRAVEL_M))
+
+    def observe(self) -> Observation:
+        self._require_reset()
+        return Observation(self.render(), self.joint_pos_rad(), self.gripper_opening(), float(self.data.time))
+
+    def render(self) -> np.ndarray:
+        """The front camera frame, (H, W, 3) uint8, with any configured perturbation."""
+        self._renderer.update_scene(self.data, self.cfg.camera.name)
+        image = self._renderer.render()
+        p = self.perturbation
+        if p.active and (p.pixel_noise_std > 0 or p.brightness > 0):
+            noisy = image.astype(np.float32) * self._gain
+            if p.pixel_noise_std > 0:
+                noisy += self._camera_rng.normal(0.0, p.pixel_noise_std, image.shape)
+            image = np.clip(noisy, 0, 255).astype(np.uint8)
+        return image
+
+    # -- privileged state ----------------------------------------------------------------------------------------
+    def success(self) -> bool:
+        """The task's success signal from simulator state."""
+        self._require_reset()
+        return self.task.success(self.model, self.data, self.scene)
+
+    def tcp_pos_m(self) -> np.ndarray:
+        return self.data.site_xpos[self._tcp].copy()
+
+    def grasped(self) -> bool:
+        """True when both fingers touch one of the task's graspable geoms."""
+        touching: set[int] = set()
+        for con in self.data.contact[: self.data.ncon]:
+            for finger_geom, other in ((con.geom1, con.geom2), (con.geom2, con.geom1)):
+                if other in self._grasp_geoms and self.model.geom_bodyid[finger_geom] in self._finger_bodies:
+                    touching.add(int(self.model.geom_bodyid[finger_geom]))
+        return len(touching) == 2
+
+    def privileged(self) -> dict[str, np.ndarray]:
+        """Simulator state for auxiliary supervision: ``eef_pos`` (3,) [m], ``object_pos`` (K, 3) [m],
+        ``grasp`` (1,) in {0, 1}."""
+        return {"eef_pos": self.tcp_pos_m(), "object_pos": self.task.keypoints(self.model, self.data),
+                "grasp": np.array([float(self.grasped())])}
+
+    def _require_reset(self) -> None:
+        if self.scene is None:
+            raise RuntimeError("SimArm.reset(task, difficulty, seed) must be called before using the arm.")
+
+    def close(self) -> None:
+        for _, _, renderer in self._models.values():
+            renderer.close()
+        self._models.clear()
+
+    def __enter__(self) -> "SimArm":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,64 @@
+"""pick_place: put the cube onto one of two plates; the goal image shows which."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hypergoal.sim_bridge import constants as C
+from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw
+from hypergoal.sim_bridge.tasks import objects
+from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose, set_static_pose
+
+PLATE_RADIUS_M = 0.06
+PLATE_HALF_HEIGHT_M = 0.005
+HOVER_Z_M = 0.15
+GRASP_Z_M = C.CUBE_HALF_M + 0.002
+RELEASE_ABOVE_PLATE_M = 0.012
+PLATES = ("plate_a", "plate_b")
+
+
+class PickPlace(Task):
+    name = "pick_place"
+    keypoint_names = ("cube", "plate_a", "plate_b")
+    grasp_geoms = ("cube_geom",)
+
+    def add_objects(self, spec: mujoco.MjSpec) -> None:
+        objects.add_cube(spec, "cube", objects.RED)
+        objects.add_disc(spec, "plate_a", objects.BLUE, PLATE_RADIUS_M, PLATE_HALF_HEIGHT_M)
+        objects.add_disc(spec, "plate_b", objects.YELLOW, PLATE_RADIUS_M, PLATE_HALF_HEIGHT_M)
+
+    def sample(self, rng: np.random.Generator, level: Difficulty):
+        nominal = {"cube": (0.52, 0.0), "plate_a": (0.46, -0.19), "plate_b": (0.46, 0.19)}
+        poses = sample_layout(rng, nominal, level, mirror_pairs=(("plate_a", "plate_b"),))
+        return int(rng.integers(2)), poses
+
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> None:
+        x, y, yaw = scene.poses["cube"]
+        set_free_pose(model, data, "cube_joint", np.array([x, y, C.CUBE_HALF_M]), yaw)
+        for plate in PLATES:
+            px, py, _ = scene.poses[plate]
+            set_static_pose(model, plate, np.array([px, py, PLATE_HALF_HEIGHT_M]), 0.0)
+
+    def success(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> bool:
+        cube = data.site("cube").xpos
+        plate = data.site(PLATES[scene.target]).xpos
+        on_plate = np.linalg.norm(cube[:2] - plate[:2]) < PLATE_RADIUS_M - 0.01
+        resting = cube[2] < 2 * PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + 0.006
+        return bool(on_plate and resting)
+
+    def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
+        cx, cy, cyaw = scene.poses["cube"]
+        px, py, _ = scene.poses[PLATES[scene.target]]
+        grasp_yaw = nearest_equivalent_yaw(cyaw, math.pi / 2)
+        place_z = 2 * PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + RELEASE_ABOVE_PLATE_M
+        return [
+            Move(((cx, cy, HOVER_Z_M), (cx, cy, GRASP_Z_M)), grasp_yaw, gripper=1.0),
+            Grip(0.0),
+            Move(((cx, cy, HOVER_Z_M), (px, py, HOVER_Z_M), (px, py, place_z)), grasp_yaw, gripper=0.0),
+            Grip(1.0),
+            Move(((px, py, HOVER_Z_M),), grasp_yaw, gripper=1.0),
+            GoHome(),
+        ]

@@ -1,0 +1,63 @@
+"""stack: put one cube on the other; the goal image shows which cube ends on top."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hypergoal.sim_bridge import constants as C
+from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw
+from hypergoal.sim_bridge.tasks import objects
+from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose
+
+HOVER_Z_M = 0.16
+GRASP_Z_M = C.CUBE_HALF_M + 0.002
+CUBES = ("cube_a", "cube_b")
+
+
+class Stack(Task):
+    name = "stack"
+    keypoint_names = CUBES
+    grasp_geoms = ("cube_a_geom", "cube_b_geom")
+
+    def add_objects(self, spec: mujoco.MjSpec) -> None:
+        objects.add_cube(spec, "cube_a", objects.RED)
+        objects.add_cube(spec, "cube_b", objects.GREEN)
+
+    def sample(self, rng: np.random.Generator, level: Difficulty):
+        nominal = {"cube_a": (0.5, -0.12), "cube_b": (0.5, 0.12)}
+        return int(rng.integers(2)), sample_layout(rng, nominal, level, mirror_pairs=(CUBES,))
+
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> None:
+        for cube in CUBES:
+            x, y, yaw = scene.poses[cube]
+            set_free_pose(model, data, f"{cube}_joint", np.array([x, y, C.CUBE_HALF_M]), yaw)
+
+    def roles(self, scene: Scene) -> tuple[str, str]:
+        """(top cube, bottom cube) for the scene's target: target 0 puts cube_a on cube_b."""
+        return (CUBES[0], CUBES[1]) if scene.target == 0 else (CUBES[1], CUBES[0])
+
+    def success(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> bool:
+        top_name, bottom_name = self.roles(scene)
+        top, bottom = data.site(top_name).xpos, data.site(bottom_name).xpos
+        aligned = np.linalg.norm(top[:2] - bottom[:2]) < C.CUBE_HALF_M
+        on_top = abs(top[2] - bottom[2] - 2 * C.CUBE_HALF_M) < 0.008
+        bottom_down = bottom[2] < C.CUBE_HALF_M + 0.005
+        return bool(aligned and on_top and bottom_down)
+
+    def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
+        top_name, bottom_name = self.roles(scene)
+        tx, ty, tyaw = scene.poses[top_name]
+        bx, by, _ = scene.poses[bottom_name]
+        grasp_yaw = nearest_equivalent_yaw(tyaw, math.pi / 2)
+        place_z = 3 * C.CUBE_HALF_M + 0.008
+        return [
+            Move(((tx, ty, HOVER_Z_M), (tx, ty, GRASP_Z_M)), grasp_yaw, gripper=1.0),
+            Grip(0.0),
+            Move(((tx, ty, HOVER_Z_M), (bx, by, HOVER_Z_M), (bx, by, place_z)), grasp_yaw, gripper=0.0),
+            Grip(1.0),
+            Move(((bx, by, HOVER_Z_M),), grasp_yaw, gripper=1.0),
+            GoHome(),
+        ]

@@ -1,0 +1,1 @@
+"""PyTorch side: encoder, hypernetwork, target MLP, losses, trainer (issue: training)."""
