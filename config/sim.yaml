@@ -18,5 +18,6 @@ expert:
   ik_damping: 0.05
   ik_iterations: 4
   settle_s: 0.6            # arm holds home at the end so the goal frame is at rest
-  grasp_dwell_s: 0.5       # gripper closes/opens while the hand is still
+  grasp_dwell_s: 0.5       # gripper closes while the hand is still
+  release_dwell_s: 0.5     # hand stays still until the fingers have let go
 max_episode_s: 20.0

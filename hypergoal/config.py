@@ -81,6 +81,7 @@ class ExpertConfig:
     ik_iterations: int
     settle_s: float
     grasp_dwell_s: float
+    release_dwell_s: float
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hypergoal.sim_bridge.expert import ExpertTrajectory
+from hypergoal.sim_bridge.expert import Expert
 from hypergoal.sim_bridge.sim_arm import SimArm
 
 
@@ -45,14 +45,15 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
     """Run the scripted expert on the scene ``seed`` determines. The arm executes target + N(0, sigma) per joint
     (DART), the stored action is the clean target; the noise stream is seeded by ``seed`` too."""
     obs = arm.reset(task, difficulty, seed)
-    expert = ExpertTrajectory(arm.model, arm.robot, arm.cfg.expert, arm.cfg.control_dt_s)
-    plan = arm.task.plan(arm.model, arm.data, arm.scene)
-    actions = expert.expand(plan, obs.joint_pos_rad, obs.gripper)
-    actions = actions[: arm.cfg.max_episode_steps]
+    expert = Expert(arm, arm.task.plan(arm.model, arm.data, arm.scene))
     noise_rng = np.random.default_rng([seed, 104729])
     frames: dict[str, list] = {k: [] for k in ("images", "joint_pos", "gripper", "eef_pos", "object_pos", "grasp",
-                                               "success")}
-    for action in actions:
+                                               "success", "actions")}
+    for _ in range(arm.cfg.max_episode_steps):
+        action = expert.act()
+        if action is None:
+            break
+        frames["actions"].append(action)
         priv = arm.privileged()
         frames["images"].append(obs.image)
         frames["joint_pos"].append(obs.joint_pos_rad)
@@ -67,7 +68,7 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
     frames["success"][-1] = arm.success()  # judged on the state the last action left
     arrays = {k: np.asarray(v) for k, v in frames.items()}
     return Episode(task=task, difficulty=difficulty, seed=seed, target=arm.scene.target,
-                   action_noise_rad=action_noise_rad, actions=actions.astype(np.float32),
+                   action_noise_rad=action_noise_rad, actions=arrays["actions"].astype(np.float32),
                    images=arrays["images"].astype(np.uint8), joint_pos=arrays["joint_pos"].astype(np.float32),
                    gripper=arrays["gripper"].astype(np.float32), eef_pos=arrays["eef_pos"].astype(np.float32),
                    object_pos=arrays["object_pos"].astype(np.float32), grasp=arrays["grasp"].astype(np.float32),

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import mujoco
 import numpy as np
 
 from hypergoal.config import ExpertConfig
-from hypergoal.robot import RobotDescription
 from hypergoal.sim_bridge import constants as C
 
 #: orientation of the TCP pointing straight down at yaw 0 (fingers close along world y)
@@ -33,14 +33,35 @@ class Move:
 
 @dataclass(frozen=True)
 class Grip:
-    """Hold the hand still and command the gripper opening ``gripper`` (0 closed, 1 open)."""
+    """Hold the hand still and command the gripper opening ``gripper`` (0 closed, 1 open) for ``dwell_s``
+    (default: the config's ``grasp_dwell_s``)."""
 
     gripper: float
+    dwell_s: float | None = None
 
 
 @dataclass(frozen=True)
 class GoHome:
     """Joint-space move back to the home pose, then hold it so the last frame is at rest."""
+
+
+@dataclass(frozen=True)
+class Replan:
+    """Segments made when this point of the plan is reached: ``make(arm)`` reads the simulator state."""
+
+    make: Callable[[Any], list]
+
+
+@dataclass(frozen=True)
+class Servo:
+    """Each tick, move the TCP toward ``target(arm)`` (3,) [m] at most ``speed_m_s``, until ``done(arm)``."""
+
+    target: Callable[[Any], np.ndarray]
+    done: Callable[[Any], bool]
+    yaw_rad: float
+    gripper: float
+    speed_m_s: float
+    max_ticks: int
 
 
 def nearest_equivalent_yaw(yaw_rad: float, symmetry_rad: float, reference_rad: float = 0.0) -> float:
@@ -132,65 +153,115 @@ def _trapezoid(length_m: float, speed: float, accel: float, dt: float) -> np.nda
     return np.clip(s, 0.0, length_m)
 
 
-class ExpertTrajectory:
-    """Expands a plan into per-tick actions: (T, 8) = 7 absolute joint targets [rad] + gripper opening [0, 1]."""
+def place_in_hand(arm, object_site: str, place_m: tuple[float, float, float], hover_z_m: float,
+                  yaw_rad: float) -> list:
+    """Carry a grasped object so that *it* (not the TCP) lands at ``place_m``, release it and lift.
 
-    def __init__(self, model: mujoco.MjModel, robot: RobotDescription, cfg: ExpertConfig, control_dt_s: float):
-        self.ik = TcpIK(model, robot.home_rad, cfg.ik_damping, cfg.ik_iterations)
-        self.home = np.asarray(robot.home_rad, dtype=float)
-        self.cfg = cfg
-        self.dt = control_dt_s
+    The object's offset in the hand is measured after the grasp, so a grasp a centimetre off does not become a
+    placement a centimetre off.
+    """
+    cfg: ExpertConfig = arm.cfg.expert
+    tcp = arm.tcp_pos_m()
+    offset = arm.data.site(object_site).xpos[:2] - tcp[:2]
+    x, y = place_m[0] - offset[0], place_m[1] - offset[1]
+    return [
+        Move(((tcp[0], tcp[1], hover_z_m), (x, y, hover_z_m), (x, y, place_m[2])), yaw_rad, gripper=0.0),
+        Grip(1.0, dwell_s=cfg.release_dwell_s),
+        Move(((x, y, hover_z_m),), yaw_rad, gripper=1.0),
+    ]
 
-    def expand(self, plan: list, q_start_rad: np.ndarray, gripper_start: float) -> np.ndarray:
-        q = np.array(q_start_rad, dtype=float)
-        pos, rot = self.ik.forward(q)
-        yaw = math.atan2(rot[1, 0], rot[0, 0])
-        gripper = gripper_start
-        actions: list[np.ndarray] = []
-        i = 0
-        while i < len(plan):
-            seg = plan[i]
-            if isinstance(seg, Move):
-                chain = [seg]
-                while i + 1 < len(plan) and isinstance(plan[i + 1], Move) and plan[i + 1].gripper == seg.gripper:
-                    i += 1
-                    chain.append(plan[i])
-                q, pos, yaw = self._move(chain, q, pos, yaw, actions)
-                gripper = chain[-1].gripper
-            elif isinstance(seg, Grip):
-                gripper = seg.gripper
-                ticks = int(round(self.cfg.grasp_dwell_s / self.dt))
-                actions.extend(np.append(q, gripper) for _ in range(ticks))
-            elif isinstance(seg, GoHome):
-                q = self._go_home(q, gripper, actions)
-                pos, rot = self.ik.forward(q)
-                yaw = math.atan2(rot[1, 0], rot[0, 0])
-            else:
-                raise TypeError(f"unknown plan segment {seg!r}")
-            i += 1
-        return np.array(actions)
 
-    def _move(self, chain: list[Move], q: np.ndarray, pos: np.ndarray, yaw0: float,
-              actions: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, float]:
-        points = np.array([pos] + [p for m in chain for p in m.points_m], dtype=float)
+class Expert:
+    """Runs a plan online against a :class:`SimArm`: :meth:`act` returns the next clean action, shape (8,) =
+    7 absolute joint targets [rad] + gripper opening [0, 1], or None when the plan is done.
+
+    Moves are expanded into a trajectory when they are reached; :class:`Replan` and :class:`Servo` read the
+    simulator state at that moment, so the expert reacts to where objects really are (in hand, pushed aside).
+    """
+
+    def __init__(self, arm, plan: list):
+        self.arm = arm
+        self.cfg: ExpertConfig = arm.cfg.expert
+        self.dt = arm.cfg.control_dt_s
+        self.ik = TcpIK(arm.model, arm.robot.home_rad, self.cfg.ik_damping, self.cfg.ik_iterations)
+        self.home = np.asarray(arm.robot.home_rad, dtype=float)
+        self.plan = list(plan)
+        self.queue: list[np.ndarray] = []
+        self.q = arm.joint_pos_rad()
+        self.gripper = arm.gripper_opening()
+        pos, rot = self.ik.forward(self.q)
+        self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])
+        self._servo: Servo | None = None
+        self._servo_ticks = 0
+
+    def act(self) -> np.ndarray | None:
+        while not self.queue:
+            if self._servo is not None:
+                action = self._servo_step()
+                if action is not None:
+                    return action
+                continue
+            if not self.plan:
+                return None
+            self._start(self.plan.pop(0))
+        return self.queue.pop(0)
+
+    def _start(self, seg) -> None:
+        if isinstance(seg, Move):
+            chain = [seg]
+            while self.plan and isinstance(self.plan[0], Move) and (self.plan[0].gripper, self.plan[0].speed_m_s) \
+                    == (seg.gripper, seg.speed_m_s):
+                chain.append(self.plan.pop(0))
+            self._move(chain)
+        elif isinstance(seg, Grip):
+            self.gripper = seg.gripper
+            ticks = int(round((seg.dwell_s or self.cfg.grasp_dwell_s) / self.dt))
+            self.queue.extend(np.append(self.q, self.gripper) for _ in range(ticks))
+        elif isinstance(seg, GoHome):
+            self._go_home()
+        elif isinstance(seg, Replan):
+            self.plan[:0] = seg.make(self.arm)
+        elif isinstance(seg, Servo):
+            self._servo, self._servo_ticks = seg, 0
+        else:
+            raise TypeError(f"unknown plan segment {seg!r}")
+
+    def _move(self, chain: list[Move]) -> None:
+        points = np.array([self.pos] + [p for m in chain for p in m.points_m], dtype=float)
         path = _smooth_path(points, self.cfg.blend_radius_m)
-        seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
-        arc = np.concatenate([[0.0], np.cumsum(seg_len)])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         speed = chain[0].speed_m_s or self.cfg.speed_m_s
-        yaw1 = chain[-1].yaw_rad
+        yaw0, yaw1 = self.yaw, chain[-1].yaw_rad
         for s in _trapezoid(arc[-1], speed, self.cfg.accel_m_s2, self.dt):
             target = np.array([np.interp(s, arc, path[:, k]) for k in range(3)])
             frac = s / arc[-1] if arc[-1] > 0 else 1.0
-            q = self.ik.solve(q, target, yaw0 + (yaw1 - yaw0) * frac)
-            actions.append(np.append(q, chain[-1].gripper))
-        return q, path[-1], yaw1
+            self.q = self.ik.solve(self.q, target, yaw0 + (yaw1 - yaw0) * frac)
+            self.queue.append(np.append(self.q, chain[-1].gripper))
+        self.pos, self.yaw, self.gripper = path[-1], yaw1, chain[-1].gripper
 
-    def _go_home(self, q: np.ndarray, gripper: float, actions: list[np.ndarray]) -> np.ndarray:
-        delta = self.home - q
-        duration = max(1.0, float(np.max(np.abs(delta))) / 0.8)
-        n = int(math.ceil(duration / self.dt))
+    def _servo_step(self) -> np.ndarray | None:
+        seg = self._servo
+        if self._servo_ticks >= seg.max_ticks or seg.done(self.arm):
+            self._servo = None
+            return None
+        self._servo_ticks += 1
+        target = np.asarray(seg.target(self.arm), dtype=float)
+        step = target - self.pos
+        max_step = seg.speed_m_s * self.dt
+        if np.linalg.norm(step) > max_step:
+            step *= max_step / np.linalg.norm(step)
+        self.pos = self.pos + step
+        self.q = self.ik.solve(self.q, self.pos, seg.yaw_rad)
+        self.yaw, self.gripper = seg.yaw_rad, seg.gripper
+        return np.append(self.q, seg.gripper)
+
+    def _go_home(self) -> None:
+        delta = self.home - self.q
+        n = int(math.ceil(max(1.0, float(np.max(np.abs(delta))) / 0.8) / self.dt))
         for k in range(1, n + 1):
             u = k / n
-            actions.append(np.append(q + delta * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5), gripper))
-        actions.extend(np.append(self.home, gripper) for _ in range(int(round(self.cfg.settle_s / self.dt))))
-        return self.home.copy()
+            self.queue.append(np.append(self.q + delta * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5), self.gripper))
+        self.queue.extend(np.append(self.home, self.gripper) for _ in range(int(round(self.cfg.settle_s / self.dt))))
+        self.q = self.home.copy()
+        pos, rot = self.ik.forward(self.q)
+        self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])

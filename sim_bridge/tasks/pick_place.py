@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw
+from hypergoal.sim_bridge.expert import GoHome, Grip, Move, Replan, nearest_equivalent_yaw, place_in_hand
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose, set_static_pose
 
@@ -57,8 +57,6 @@ class PickPlace(Task):
         return [
             Move(((cx, cy, HOVER_Z_M), (cx, cy, GRASP_Z_M)), grasp_yaw, gripper=1.0),
             Grip(0.0),
-            Move(((cx, cy, HOVER_Z_M), (px, py, HOVER_Z_M), (px, py, place_z)), grasp_yaw, gripper=0.0),
-            Grip(1.0),
-            Move(((px, py, HOVER_Z_M),), grasp_yaw, gripper=1.0),
+            Replan(lambda arm: place_in_hand(arm, "cube", (px, py, place_z), HOVER_Z_M, grasp_yaw)),
             GoHome(),
         ]

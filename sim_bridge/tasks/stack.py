@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw
+from hypergoal.sim_bridge.expert import GoHome, Grip, Move, Replan, nearest_equivalent_yaw, place_in_hand
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose
 
@@ -50,14 +50,12 @@ class Stack(Task):
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
         top_name, bottom_name = self.roles(scene)
         tx, ty, tyaw = scene.poses[top_name]
-        bx, by, _ = scene.poses[bottom_name]
         grasp_yaw = nearest_equivalent_yaw(tyaw, math.pi / 2)
         place_z = 3 * C.CUBE_HALF_M + 0.008
         return [
             Move(((tx, ty, HOVER_Z_M), (tx, ty, GRASP_Z_M)), grasp_yaw, gripper=1.0),
             Grip(0.0),
-            Move(((tx, ty, HOVER_Z_M), (bx, by, HOVER_Z_M), (bx, by, place_z)), grasp_yaw, gripper=0.0),
-            Grip(1.0),
-            Move(((bx, by, HOVER_Z_M),), grasp_yaw, gripper=1.0),
+            Replan(lambda arm: place_in_hand(arm, top_name, (*arm.data.site(bottom_name).xpos[:2], place_z),
+                                             HOVER_Z_M, grasp_yaw)),
             GoHome(),
         ]

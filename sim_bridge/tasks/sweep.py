@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Move, nearest_equivalent_yaw
+from hypergoal.sim_bridge.expert import GoHome, Move, Replan, Servo, nearest_equivalent_yaw
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose, set_static_pose
 
@@ -19,6 +19,8 @@ PUSH_Z_M = C.CUBE_HALF_M + 0.004
 PUSHER_HALF_M = 0.026     # closed fingers reach this far from the TCP along the closing axis
 APPROACH_GAP_M = 0.035    # free space between pusher and cube before the push starts
 OVERSHOOT_M = 0.01        # push the cube centre this far past the zone centre
+PRESS_M = 0.015           # the pusher aims this far into the cube, so it keeps pushing
+PUSH_SPEED_M_S = 0.12
 
 
 class Sweep(Task):
@@ -58,10 +60,24 @@ class Sweep(Task):
         yaw = nearest_equivalent_yaw(math.atan2(-push_dir[0], push_dir[1]), math.pi)
         standoff = C.CUBE_HALF_M + PUSHER_HALF_M
         start = cube - push_dir * (standoff + APPROACH_GAP_M)
-        end = zone - push_dir * (standoff - OVERSHOOT_M)
-        back = end - push_dir * 0.03
+        aim = zone + push_dir * OVERSHOOT_M
+
+        def pusher_target(arm) -> np.ndarray:
+            # Stay behind the cube on the line from the cube to the aim point, pressed into it: the cube moves on.
+            now = arm.data.site("cube").xpos[:2]
+            toward = (aim - now) / max(np.linalg.norm(aim - now), 1e-6)
+            return np.array([*(now - toward * (standoff - PRESS_M)), PUSH_Z_M])
+
+        def arrived(arm) -> bool:
+            return float(np.dot(arm.data.site("cube").xpos[:2] - aim, push_dir)) > -0.002
+
+        def retreat(arm) -> list:
+            back = arm.tcp_pos_m()[:2] - push_dir * 0.03
+            return [Move(((*back, PUSH_Z_M + 0.01), (*back, HOVER_Z_M)), yaw, gripper=0.0)]
+
         return [
-            Move(((*start, HOVER_Z_M), (*start, PUSH_Z_M), (*end, PUSH_Z_M)), yaw, gripper=0.0, speed_m_s=0.15),
-            Move(((*back, PUSH_Z_M + 0.01), (*back, HOVER_Z_M)), yaw, gripper=0.0),
+            Move(((*start, HOVER_Z_M), (*start, PUSH_Z_M)), yaw, gripper=0.0),
+            Servo(pusher_target, arrived, yaw, gripper=0.0, speed_m_s=PUSH_SPEED_M_S, max_ticks=120),
+            Replan(retreat),
             GoHome(),
         ]
