@@ -1,0 +1,116 @@
+"""hypergoal-sim: the simulator's own commands.
+
+``hypergoal-sim goal``  writes the goal image of a scene (the expert's final frame) and ``goal.json`` beside it.
+``hypergoal-sim demo``  runs the scripted expert on a scene and writes an MP4 of the front camera.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.errors import HypergoalError
+from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hypergoal-sim", description="The simulated tabletop's own commands.")
+    sub = p.add_subparsers(dest="command", required=True)
+    for name, help_text in (("goal", "write goal.png + goal.json for a scene"),
+                            ("demo", "run the scripted expert on a scene and write an MP4")):
+        s = sub.add_parser(name, help=help_text)
+        s.add_argument("--task", required=True, choices=list(TASKS))
+        s.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
+        s.add_argument("--seed", type=int, default=0)
+        s.add_argument("--out", type=Path, required=True)
+        s.add_argument("--force", action="store_true", help="overwrite existing output files")
+        s.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+    return p
+
+
+def _check_out(path: Path, force: bool, suffix: str) -> None:
+    if path.suffix.lower() != suffix:
+        raise HypergoalError(f"--out must end in {suffix}, got {path}.")
+    if path.exists() and not force:
+        raise HypergoalError(f"{path} already exists; pass --force to overwrite it.")
+    if not os.access(path.parent if str(path.parent) else ".", os.W_OK):
+        raise HypergoalError(f"cannot write into {path.parent}; choose a writable --out.")
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
+    """Run the expert on the scene, write its final frame to ``out`` (PNG) and the scene to ``out``.json."""
+    from hypergoal.sim_bridge.episode import run_expert_episode
+    from hypergoal.sim_bridge.sim_arm import SimArm
+
+    _check_out(out, force, ".png")
+    with SimArm() as arm:
+        ep = run_expert_episode(arm, task, difficulty, seed)
+        camera = arm.cfg.camera
+        scene = arm.scene.to_json()
+    if not ep.succeeded:
+        raise HypergoalError(f"the {task} expert did not finish the scene of seed {seed}; choose another --seed.")
+    ok, png = cv2.imencode(".png", cv2.cvtColor(ep.images[-1], cv2.COLOR_RGB2BGR))
+    meta = {**scene, "camera": {"name": camera.name, "width_px": camera.width_px, "height_px": camera.height_px,
+                                "fovy_deg": camera.fovy_deg, "pos_m": list(camera.pos_m),
+                                "lookat_m": list(camera.lookat_m)},
+            "image": out.name, "expert_steps": ep.num_samples}
+    _atomic_write(out, png.tobytes())
+    _atomic_write(out.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
+    return {"out": str(out), "json": str(out.with_suffix(".json")), **scene, "expert_steps": ep.num_samples}
+
+
+def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
+    """Run the expert on the scene and write the camera frames (upscaled 4x) as an MP4."""
+    from hypergoal.sim_bridge.episode import run_expert_episode
+    from hypergoal.sim_bridge.sim_arm import SimArm
+
+    _check_out(out, force, ".mp4")
+    with SimArm() as arm:
+        ep = run_expert_episode(arm, task, difficulty, seed)
+        fps = arm.cfg.control_hz
+    tmp = out.with_name(f".{out.name}.partial.mp4")
+    h, w = ep.images.shape[1:3]
+    video = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (4 * w, 4 * h))
+    for frame in ep.images:
+        big = np.kron(frame, np.ones((4, 4, 1), dtype=np.uint8))
+        video.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
+    video.release()
+    os.replace(tmp, out)
+    return {"out": str(out), "task": task, "difficulty": difficulty, "seed": seed, "success": ep.succeeded,
+            "steps": ep.num_samples}
+
+
+def _main(argv: list[str] | None) -> int:
+    args = parser().parse_args(argv)
+    if args.command == "goal":
+        s = write_goal(args.task, args.difficulty, args.seed, args.out, force=args.force)
+        lines = [f"goal of {args.task} {args.difficulty} seed {args.seed} (target {s['target']}) -> {s['out']}, "
+                 f"{s['json']}"]
+        print_summary(lines, s, args.json)
+        return 0
+    s = write_demo(args.task, args.difficulty, args.seed, args.out, force=args.force)
+    verdict = "succeeded" if s["success"] else "FAILED"
+    print_summary([f"expert {verdict} on {args.task} {args.difficulty} seed {args.seed} in {s['steps']} steps; "
+                   f"video -> {s['out']}"], s, args.json)
+    return 0 if s["success"] else 3
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""hypergoal-collect: scripted-expert demos in parallel worker processes, written as robomimic-layout HDF5.
+
+Seeds ``seed, seed + 1, ...`` are tried in order; an expert episode that fails its task is discarded and counted,
+never stored. Demo K is always the K-th successful seed, whatever the number of workers, so the same command gives
+the same file. Ctrl-C leaves a valid file holding the demos finished so far (or nothing when there are none).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+from hypergoal.cli_util import EXIT_INTERRUPTED, print_summary, run_cli
+from hypergoal.errors import HypergoalError
+from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
+
+#: attempts allowed per requested demo before the collection gives up on a broken expert
+MAX_ATTEMPTS_PER_DEMO = 2
+
+_ARM = None
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hypergoal-collect", description=__doc__.splitlines()[0])
+    p.add_argument("--task", required=True, choices=list(TASKS))
+    p.add_argument("--difficulty", required=True, choices=list(DIFFICULTIES))
+    p.add_argument("--episodes", required=True, type=_positive_int, help="number of demos to store")
+    p.add_argument("--seed", type=int, default=0, help="first scene seed (default 0)")
+    p.add_argument("--out", required=True, type=Path, help="HDF5 file to write")
+    p.add_argument("--workers", type=_positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--action-noise", type=_nonnegative_float, default=0.0, metavar="SIGMA_RAD",
+                   help="DART noise: the arm executes target + N(0, sigma) per joint; the clean target is stored")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+    return p
+
+
+def _init_worker() -> None:
+    global _ARM
+    from hypergoal.sim_bridge.sim_arm import SimArm
+
+    _ARM = SimArm()
+
+
+def _run(job: tuple[str, str, int, float]):
+    from hypergoal.sim_bridge.episode import run_expert_episode
+
+    try:
+        return run_expert_episode(_ARM, *job)
+    except KeyboardInterrupt:
+        return None
+
+
+def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = 2,
+            action_noise_rad: float = 0.0, force: bool = False, progress: bool = True) -> dict:
+    """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``)."""
+    from tqdm import tqdm
+
+    from hypergoal.config import load_sim_config
+    from hypergoal.sim_bridge.dataset import DemoWriter
+
+    cfg = load_sim_config()
+    env_args = {"env_name": task, "type": "hypergoal_mujoco", "env_kwargs": {
+        "task": task, "difficulty": difficulty, "control_hz": cfg.control_hz, "camera": cfg.camera.name,
+        "image_size": [cfg.camera.height_px, cfg.camera.width_px], "action_noise_rad": action_noise_rad}}
+    writer = DemoWriter(out, env_args, force=force, split_seed=seed)
+    max_attempts = MAX_ATTEMPTS_PER_DEMO * episodes + 10
+    jobs = [(task, difficulty, s, action_noise_rad) for s in range(seed, seed + max_attempts)]
+    attempted = discarded = 0
+    start = time.monotonic()
+    interrupted = False
+    ctx = mp.get_context("spawn")
+    pool = ctx.Pool(min(workers, episodes), initializer=_init_worker)
+    bar = tqdm(total=episodes, desc=f"{task} {difficulty}", unit="demo", disable=not progress, file=sys.stderr)
+    try:
+        for ep in pool.imap(_run, jobs):
+            attempted += 1
+            if ep is None:
+                raise KeyboardInterrupt
+            if ep.succeeded:
+                writer.add(ep)
+                bar.update(1)
+            else:
+                discarded += 1
+            bar.set_postfix(discarded=discarded)
+            if len(writer.names) == episodes:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    except BaseException:
+        pool.terminate()
+        writer.abort()
+        raise
+    finally:
+        bar.close()
+        pool.terminate()
+        pool.join()
+    seconds = time.monotonic() - start
+    stored = len(writer.names)
+    if stored == 0 or (not interrupted and stored < episodes):
+        writer.abort()
+        if interrupted:
+            raise KeyboardInterrupt
+        raise HypergoalError(f"the {task} expert failed {discarded} of {attempted} episodes at {difficulty} and "
+                             f"only {stored} of {episodes} demos were stored; nothing was written.")
+    samples = writer.total
+    writer.close({"discarded": discarded, "attempted": attempted, "interrupted": interrupted,
+                  "object_pos_names": json.dumps(list(TASKS[task].keypoint_names))})
+    return {"out": str(out), "task": task, "difficulty": difficulty, "episodes": stored, "attempted": attempted,
+            "discarded": discarded, "samples": samples, "seconds": round(seconds, 2),
+            "demos_per_min": round(60 * stored / max(seconds, 1e-9), 1), "interrupted": interrupted,
+            "action_noise_rad": action_noise_rad}
+
+
+def _main(argv: list[str] | None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out, workers=args.workers,
+                          action_noise_rad=args.action_noise, force=args.force)
+    except KeyboardInterrupt:
+        print("interrupted before any demo finished; nothing was written.", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    lines = [f"{summary['episodes']} {args.task} {args.difficulty} demos ({summary['samples']} frames) in "
+             f"{args.out}; {summary['discarded']} expert failures discarded; {summary['demos_per_min']} demos/min"]
+    if summary["interrupted"]:
+        lines.append("interrupted: the file holds the demos finished before Ctrl-C.")
+    print_summary(lines, summary, args.json)
+    return EXIT_INTERRUPTED if summary["interrupted"] else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

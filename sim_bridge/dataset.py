@@ -1,0 +1,87 @@
+"""Writes demos in the robomimic / MimicGen HDF5 layout (DESIGN §4), atomically.
+
+``data/demo_K/obs/<key>`` per frame, ``data/demo_K/actions`` (T, 8), attrs ``num_samples``; env metadata as JSON in
+``data.attrs["env_args"]``; ``mask/train`` and ``mask/valid`` list demo names. The file is written under a temporary
+name and renamed into place by :meth:`DemoWriter.close`, so a reader never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from hypergoal.errors import HypergoalError
+from hypergoal.sim_bridge.episode import Episode
+
+IMAGE_KEY = "agentview_image"
+VALID_FRACTION = 0.1
+
+
+class DemoWriter:
+    """Appends :class:`Episode` s to a new HDF5 file at ``path`` (refuses an existing one unless ``force``)."""
+
+    def __init__(self, path: Path | str, env_args: dict[str, Any], *, force: bool = False, split_seed: int = 0):
+        self.path = Path(path)
+        if self.path.exists() and not force:
+            raise HypergoalError(f"{self.path} already exists; pass --force to overwrite it or choose another --out.")
+        if self.path.is_dir():
+            raise HypergoalError(f"{self.path} is a folder; --out must name an HDF5 file.")
+        self.tmp_path = self.path.with_name(f".{self.path.name}.partial")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.file = h5py.File(self.tmp_path, "w")
+        except OSError as err:
+            raise HypergoalError(f"cannot write {self.path} ({err.strerror or err}); choose a writable --out.") from err
+        self.data = self.file.create_group("data")
+        self.data.attrs["env_args"] = json.dumps(env_args)
+        self.split_seed = split_seed
+        self.names: list[str] = []
+        self.total = 0
+
+    def add(self, ep: Episode) -> str:
+        """Store one demo; returns its name (``demo_K``)."""
+        name = f"demo_{len(self.names)}"
+        grp = self.data.create_group(name)
+        grp.attrs.update({"num_samples": ep.num_samples, "seed": ep.seed, "target": ep.target, "task": ep.task,
+                          "difficulty": ep.difficulty, "action_noise_rad": ep.action_noise_rad})
+        grp.create_dataset("actions", data=ep.actions)
+        grp.create_dataset("rewards", data=ep.success.astype(np.float32))
+        grp.create_dataset("dones", data=(np.arange(ep.num_samples) == ep.num_samples - 1).astype(np.uint8))
+        obs = grp.create_group("obs")
+        obs.create_dataset(IMAGE_KEY, data=ep.images, chunks=(1, *ep.images.shape[1:]), compression="gzip",
+                           compression_opts=4)
+        for key in ("joint_pos", "gripper", "eef_pos", "object_pos", "grasp"):
+            obs.create_dataset(key, data=getattr(ep, key))
+        self.names.append(name)
+        self.total += ep.num_samples
+        self.file.flush()
+        return name
+
+    def close(self, extra_attrs: dict[str, Any] | None = None) -> Path:
+        """Write the train/valid masks and totals, then move the file into place."""
+        rng = np.random.default_rng(self.split_seed)
+        order = rng.permutation(len(self.names))
+        n_valid = int(round(VALID_FRACTION * len(self.names))) if len(self.names) > 1 else 0
+        valid = sorted((self.names[i] for i in order[:n_valid]), key=lambda n: int(n.split("_")[1]))
+        train = [n for n in self.names if n not in set(valid)]
+        mask = self.file.create_group("mask")
+        mask.create_dataset("train", data=np.array(train, dtype="S"))
+        mask.create_dataset("valid", data=np.array(valid, dtype="S"))
+        self.data.attrs["total"] = self.total
+        for key, value in (extra_attrs or {}).items():
+            self.data.attrs[key] = value
+        self.file.close()
+        os.replace(self.tmp_path, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial file: nothing is left behind."""
+        try:
+            self.file.close()
+        finally:
+            self.tmp_path.unlink(missing_ok=True)
