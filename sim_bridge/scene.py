@@ -23,7 +23,7 @@ _ROBOT_XML = """
 """
 
 
-def _load_robot_spec() -> mujoco.MjSpec:
+def _load_robot_spec(low_poly: bool = True) -> mujoco.MjSpec:
     folder = C.franka_assets_dir()
     spec = mujoco.MjSpec.from_string(_ROBOT_XML.format(d=folder))
     # assets.xml sets meshdir relative to its own parent; point each mesh at its file instead.
@@ -31,12 +31,13 @@ def _load_robot_spec() -> mujoco.MjSpec:
     for mesh in spec.meshes:
         kind, name = mesh.file.split("/")[-2:]
         mesh.file = str(folder / "meshes" / kind / name)
-    for geom in spec.geoms:
-        if geom.meshname.endswith("_viz"):
-            geom.meshname = geom.meshname.replace("_viz", "_col")
-    for mesh in list(spec.meshes):
-        if mesh.name.endswith("_viz"):
-            spec.delete(mesh)
+    if low_poly:
+        for geom in spec.geoms:
+            if geom.meshname.endswith("_viz"):
+                geom.meshname = geom.meshname.replace("_viz", "_col")
+        for mesh in list(spec.meshes):
+            if mesh.name.endswith("_viz"):
+                spec.delete(mesh)
     for body in spec.bodies:
         if body.name.startswith(C.ROBOT_BODY_PREFIX):
             body.gravcomp = 1.0
@@ -84,9 +85,13 @@ def lookat_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
-def build_model(cfg: SimConfig, add_objects: Callable[[mujoco.MjSpec], None]) -> mujoco.MjModel:
-    """Compile the tabletop with the objects that ``add_objects`` puts into the spec's world body."""
-    spec = _load_robot_spec()
+def build_model(cfg: SimConfig, add_objects: Callable[[mujoco.MjSpec], None], *,
+                low_poly: bool = True) -> mujoco.MjModel:
+    """Compile the tabletop with the objects that ``add_objects`` puts into the spec's world body.
+
+    ``low_poly=False`` keeps the package's detailed visual meshes (the rendering benchmark's baseline).
+    """
+    spec = _load_robot_spec(low_poly)
     _add_stage(spec, cfg)
     add_objects(spec)
     return spec.compile()
