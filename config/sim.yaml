@@ -20,4 +20,9 @@ expert:
   settle_s: 0.6            # arm holds home at the end so the goal frame is at rest
   grasp_dwell_s: 0.5       # gripper closes while the hand is still
   release_dwell_s: 0.5     # hand stays still until the fingers have let go
+  place_approach_m: 0.03   # last stretch above a placement: servo on the measured object in the hand
+  place_speed_m_s: 0.05
+  place_tolerance_m: 0.004 # let go once the object is this close to its goal
+  place_max_s: 1.5         # ... or after this long
+  noise_above_m: 0.09      # DART noise in free space only; contact happens below this height
 max_episode_s: 20.0

@@ -82,6 +82,22 @@ class ExpertConfig:
     settle_s: float
     grasp_dwell_s: float
     release_dwell_s: float
+    place_approach_m: float   # the last stretch above a placement is servoed on the measured object
+    place_speed_m_s: float
+    place_tolerance_m: float  # the object is let go once it is this close to its goal
+    place_max_s: float        # ... or after this long
+    noise_above_m: float      # DART noise only while the hand's target is this high above the table
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any]) -> "ExpertConfig":
+        """Validate the ``expert`` section: every value a positive number, every field present."""
+        known = set(cls.__dataclass_fields__)
+        if set(raw) != known:
+            raise ConfigError(f"the expert section of the sim config must have exactly the keys "
+                              f"{', '.join(sorted(known))}.")
+        values: dict[str, Any] = {k: require_finite(f"expert.{k}", v, positive=True)[0] for k, v in raw.items()}
+        values["ik_iterations"] = int(values["ik_iterations"])
+        return cls(**values)
 
 
 @dataclass(frozen=True)
@@ -123,10 +139,7 @@ def load_sim_config(path: Path | str | None = None) -> SimConfig:
             pos_m=require_finite("camera.pos_m", cam["pos_m"]),  # type: ignore[arg-type]
             lookat_m=require_finite("camera.lookat_m", cam["lookat_m"]),  # type: ignore[arg-type]
         )
-        expert_cfg = ExpertConfig(
-            **{k: require_finite(f"expert.{k}", v, positive=True)[0] for k, v in expert.items()}
-        )
-        expert_cfg = ExpertConfig(**{**expert_cfg.__dict__, "ik_iterations": int(expert_cfg.ik_iterations)})
+        expert_cfg = ExpertConfig.from_dict(expert)
         return SimConfig(
             control_hz=require_finite("control_hz", raw["control_hz"], positive=True)[0],
             sim_dt_s=require_finite("sim_dt_s", raw["sim_dt_s"], positive=True)[0],

@@ -18,6 +18,10 @@ FINGER_TRAVEL_M = 0.04  # each finger slides 0..4 cm, so the opening is 0..8 cm
 TABLE_HALF_SIZE_M = (0.55, 0.6)
 TABLE_CENTER_M = (0.45, 0.0)
 CUBE_HALF_M = 0.02
+# MuJoCo combines two geoms' sliding friction by taking the larger: cube on table slides at 0.6 (pushes stay
+# predictable), fingers (1.0) on a cube grip at 1.0.
+TABLE_FRICTION = 0.6
+CUBE_FRICTION = 0.6
 
 
 def franka_assets_dir() -> Path:

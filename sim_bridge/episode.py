@@ -41,10 +41,13 @@ class Episode:
         return len(self.actions)
 
 
-def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, action_noise_rad: float = 0.0) -> Episode:
-    """Run the scripted expert on the scene ``seed`` determines. The arm executes target + N(0, sigma) per joint
-    (DART), the stored action is the clean target; the noise stream is seeded by ``seed`` too."""
-    obs = arm.reset(task, difficulty, seed)
+def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, action_noise_rad: float = 0.0,
+                       *, record_images: bool = True) -> Episode:
+    """Run the scripted expert on the scene ``seed`` determines. In free space (``Expert.noise_allowed``) the arm
+    executes target + N(0, sigma) per joint (DART); the stored action is always the clean target; the noise stream
+    is seeded by ``seed`` too.
+    ``record_images=False`` skips rendering (the physics is identical) for success statistics."""
+    obs = arm.reset(task, difficulty, seed, render=record_images)
     expert = Expert(arm, arm.task.plan(arm.model, arm.data, arm.scene))
     noise_rng = np.random.default_rng([seed, 104729])
     frames: dict[str, list] = {k: [] for k in ("images", "joint_pos", "gripper", "eef_pos", "object_pos", "grasp",
@@ -62,9 +65,10 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
         frames["object_pos"].append(priv["object_pos"].ravel())
         frames["grasp"].append(priv["grasp"])
         frames["success"].append(arm.success())
-        executed = action[:7] + (noise_rng.normal(0.0, action_noise_rad, 7) if action_noise_rad > 0 else 0.0)
+        noisy = action_noise_rad > 0 and expert.noise_allowed
+        executed = action[:7] + (noise_rng.normal(0.0, action_noise_rad, 7) if noisy else 0.0)
         arm.apply(executed, float(action[7]))
-        obs = arm.observe()
+        obs = arm.observe(render=record_images)
     frames["success"][-1] = arm.success()  # judged on the state the last action left
     arrays = {k: np.asarray(v) for k, v in frames.items()}
     return Episode(task=task, difficulty=difficulty, seed=seed, target=arm.scene.target,

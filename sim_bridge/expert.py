@@ -29,6 +29,7 @@ class Move:
     yaw_rad: float
     gripper: float
     speed_m_s: float | None = None
+    relative: bool = False  # points are offsets from where the hand is when the move starts
 
 
 @dataclass(frozen=True)
@@ -153,21 +154,58 @@ def _trapezoid(length_m: float, speed: float, accel: float, dt: float) -> np.nda
     return np.clip(s, 0.0, length_m)
 
 
+def pick(object_site: str, grasp_z_m: float, hover_z_m: float, tries: int,
+         then: Callable[[Any, float], list]) -> list:
+    """Descend onto the object where it is now (yaw snapped to its 90-degree symmetry), close the gripper and
+    continue with ``then(arm, grasp_yaw)``; if the fingers do not hold it, open, lift and try again (``tries``
+    attempts in all)."""
+
+    def approach(arm) -> list:
+        x, y, _ = arm.data.site(object_site).xpos
+        rot = arm.data.site(object_site).xmat.reshape(3, 3)
+        yaw = nearest_equivalent_yaw(math.atan2(rot[1, 0], rot[0, 0]), math.pi / 2)
+        return [Move(((x, y, hover_z_m), (x, y, grasp_z_m)), yaw, gripper=1.0), Grip(0.0),
+                Replan(lambda now: held(now, yaw))]
+
+    def held(arm, yaw: float) -> list:
+        nonlocal tries
+        tries -= 1
+        if arm.grasped() or tries <= 0:
+            return then(arm, yaw)
+        return [Grip(1.0), Move(((0.0, 0.0, hover_z_m - grasp_z_m),), yaw, gripper=1.0, relative=True),
+                Replan(approach)]
+
+    return [Replan(approach)]
+
+
 def place_in_hand(arm, object_site: str, place_m: tuple[float, float, float], hover_z_m: float,
                   yaw_rad: float) -> list:
     """Carry a grasped object so that *it* (not the TCP) lands at ``place_m``, release it and lift.
 
-    The object's offset in the hand is measured after the grasp, so a grasp a centimetre off does not become a
-    placement a centimetre off.
+    The object's offset in the hand (all three axes) is measured after the grasp, so a grasp a centimetre off
+    does not become a placement a centimetre off. The last ``place_approach_m`` is a servo that keeps
+    re-measuring the offset (the object slips in the fingers on the way) and opens the gripper once the object
+    is at the goal.
     """
     cfg: ExpertConfig = arm.cfg.expert
+    goal = np.asarray(place_m, dtype=float)
     tcp = arm.tcp_pos_m()
-    offset = arm.data.site(object_site).xpos[:2] - tcp[:2]
-    x, y = place_m[0] - offset[0], place_m[1] - offset[1]
+    x, y, z = goal - (arm.data.site(object_site).xpos - tcp)
+
+    def aim(now) -> np.ndarray:  # the TCP position that puts the object, as it sits in the hand now, at the goal
+        return goal - (now.data.site(object_site).xpos - now.tcp_pos_m())
+
+    def placed(now) -> bool:
+        error = now.data.site(object_site).xpos - goal
+        return bool(np.linalg.norm(error[:2]) < cfg.place_tolerance_m and abs(error[2]) < cfg.place_tolerance_m)
+
     return [
-        Move(((tcp[0], tcp[1], hover_z_m), (x, y, hover_z_m), (x, y, place_m[2])), yaw_rad, gripper=0.0),
+        Move(((tcp[0], tcp[1], hover_z_m), (x, y, hover_z_m), (x, y, z + cfg.place_approach_m)), yaw_rad,
+             gripper=0.0),
+        Servo(aim, placed, yaw_rad, gripper=0.0, speed_m_s=cfg.place_speed_m_s,
+              max_ticks=int(round(cfg.place_max_s * arm.cfg.control_hz))),
         Grip(1.0, dwell_s=cfg.release_dwell_s),
-        Move(((x, y, hover_z_m),), yaw_rad, gripper=1.0),
+        Move(((0.0, 0.0, hover_z_m - z),), yaw_rad, gripper=1.0, relative=True),
     ]
 
 
@@ -186,37 +224,49 @@ class Expert:
         self.ik = TcpIK(arm.model, arm.robot.home_rad, self.cfg.ik_damping, self.cfg.ik_iterations)
         self.home = np.asarray(arm.robot.home_rad, dtype=float)
         self.plan = list(plan)
-        self.queue: list[np.ndarray] = []
+        self.queue: list[tuple[np.ndarray, bool, float]] = []  # (action, hand held still, TCP target z [m])
         self.q = arm.joint_pos_rad()
         self.gripper = arm.gripper_opening()
         pos, rot = self.ik.forward(self.q)
         self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])
         self._servo: Servo | None = None
         self._servo_ticks = 0
+        #: whether the last action of :meth:`act` holds the hand still (gripper dwell, final settle)
+        self.holding = False
+        self._target_z = float(self.pos[2])
 
     def act(self) -> np.ndarray | None:
         while not self.queue:
             if self._servo is not None:
                 action = self._servo_step()
                 if action is not None:
+                    self.holding, self._target_z = False, float(self.pos[2])
                     return action
                 continue
             if not self.plan:
                 return None
             self._start(self.plan.pop(0))
-        return self.queue.pop(0)
+        action, self.holding, self._target_z = self.queue.pop(0)
+        return action
+
+    @property
+    def noise_allowed(self) -> bool:
+        """Whether DART noise may perturb the current action: only in free space, i.e. while the hand moves and
+        its target is at least ``noise_above_m`` above the table. Grasps, releases, pushes and pulls happen
+        below that height; perturbed there the expert itself fails (the fingers knock the cube it just let go)."""
+        return not self.holding and self._target_z >= self.cfg.noise_above_m
 
     def _start(self, seg) -> None:
         if isinstance(seg, Move):
             chain = [seg]
-            while self.plan and isinstance(self.plan[0], Move) and (self.plan[0].gripper, self.plan[0].speed_m_s) \
-                    == (seg.gripper, seg.speed_m_s):
+            while self.plan and isinstance(self.plan[0], Move) and not self.plan[0].relative and \
+                    (self.plan[0].gripper, self.plan[0].speed_m_s) == (seg.gripper, seg.speed_m_s):
                 chain.append(self.plan.pop(0))
             self._move(chain)
         elif isinstance(seg, Grip):
             self.gripper = seg.gripper
             ticks = int(round((seg.dwell_s or self.cfg.grasp_dwell_s) / self.dt))
-            self.queue.extend(np.append(self.q, self.gripper) for _ in range(ticks))
+            self.queue.extend((np.append(self.q, self.gripper), True, float(self.pos[2])) for _ in range(ticks))
         elif isinstance(seg, GoHome):
             self._go_home()
         elif isinstance(seg, Replan):
@@ -227,7 +277,8 @@ class Expert:
             raise TypeError(f"unknown plan segment {seg!r}")
 
     def _move(self, chain: list[Move]) -> None:
-        points = np.array([self.pos] + [p for m in chain for p in m.points_m], dtype=float)
+        start = self.pos.copy()
+        points = np.array([start] + [start * m.relative + p for m in chain for p in m.points_m], dtype=float)
         path = _smooth_path(points, self.cfg.blend_radius_m)
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         speed = chain[0].speed_m_s or self.cfg.speed_m_s
@@ -236,7 +287,7 @@ class Expert:
             target = np.array([np.interp(s, arc, path[:, k]) for k in range(3)])
             frac = s / arc[-1] if arc[-1] > 0 else 1.0
             self.q = self.ik.solve(self.q, target, yaw0 + (yaw1 - yaw0) * frac)
-            self.queue.append(np.append(self.q, chain[-1].gripper))
+            self.queue.append((np.append(self.q, chain[-1].gripper), False, float(target[2])))
         self.pos, self.yaw, self.gripper = path[-1], yaw1, chain[-1].gripper
 
     def _servo_step(self) -> np.ndarray | None:
@@ -256,12 +307,15 @@ class Expert:
         return np.append(self.q, seg.gripper)
 
     def _go_home(self) -> None:
+        home_z = float(self.ik.forward(self.home)[0][2])
         delta = self.home - self.q
         n = int(math.ceil(max(1.0, float(np.max(np.abs(delta))) / 0.8) / self.dt))
         for k in range(1, n + 1):
             u = k / n
-            self.queue.append(np.append(self.q + delta * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5), self.gripper))
-        self.queue.extend(np.append(self.home, self.gripper) for _ in range(int(round(self.cfg.settle_s / self.dt))))
+            self.queue.append((np.append(self.q + delta * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5), self.gripper),
+                               False, home_z))
+        settle = int(round(self.cfg.settle_s / self.dt))
+        self.queue.extend((np.append(self.home, self.gripper), True, home_z) for _ in range(settle))
         self.q = self.home.copy()
         pos, rot = self.ik.forward(self.q)
         self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])

@@ -62,7 +62,7 @@ def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     cx, cy = C.TABLE_CENTER_M
     hx, hy = C.TABLE_HALF_SIZE_M
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.01], pos=[cx, cy, -0.01],
-                   rgba=[0.62, 0.52, 0.4, 1], friction=[1.0, 0.005, 0.0001])
+                   rgba=[0.62, 0.52, 0.4, 1], friction=[C.TABLE_FRICTION, 0.005, 0.0001])
     world.add_light(name="key", pos=[0.9, -0.6, 1.8], dir=[-0.3, 0.35, -1], castshadow=True,
                     diffuse=[0.6, 0.6, 0.6], specular=[0.1, 0.1, 0.1])
     world.add_light(name="fill", pos=[0.9, 0.8, 1.5], dir=[-0.3, -0.4, -1], castshadow=False,

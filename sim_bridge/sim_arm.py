@@ -64,7 +64,7 @@ class SimArm:
         self._gain = 1.0
 
     # -- scene -------------------------------------------------------------------------------------------------
-    def reset(self, task: str, difficulty: str, seed: int) -> Observation:
+    def reset(self, task: str, difficulty: str, seed: int, *, render: bool = True) -> Observation:
         """Put the arm home and the objects where ``seed`` says; returns the first observation."""
         check_difficulty(difficulty)
         self.task = get_task(task)
@@ -94,7 +94,7 @@ class SimArm:
         for _ in range(int(round(RESET_SETTLE_S / self.cfg.sim_dt_s))):
             mujoco.mj_step(self.model, self.data)
         self.data.time = 0.0
-        return self.observe()
+        return self.observe(render=render)
 
     def _set_camera(self, seed: int) -> None:
         p = self.perturbation
@@ -141,9 +141,11 @@ class SimArm:
         """Measured gripper opening as a fraction of the full 8 cm."""
         return float(np.sum(self.data.qpos[self._finger_qadr]) / (2 * C.FINGER_TRAVEL_M))
 
-    def observe(self) -> Observation:
+    def observe(self, *, render: bool = True) -> Observation:
+        """The current observation; ``render=False`` leaves the image empty (shape (0, 0, 3)) to save time."""
         self._require_reset()
-        return Observation(self.render(), self.joint_pos_rad(), self.gripper_opening(), float(self.data.time))
+        image = self.render() if render else np.zeros((0, 0, 3), np.uint8)
+        return Observation(image, self.joint_pos_rad(), self.gripper_opening(), float(self.data.time))
 
     def render(self) -> np.ndarray:
         """The front camera frame, (H, W, 3) uint8, with any configured perturbation."""

@@ -18,7 +18,7 @@ def add_cube(spec: mujoco.MjSpec, name: str, rgba: list[float]) -> None:
     body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, C.CUBE_HALF_M])
     body.add_freejoint(name=f"{name}_joint")
     body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[C.CUBE_HALF_M] * 3, rgba=rgba,
-                  mass=0.05, friction=[1.2, 0.005, 0.0001], condim=4)
+                  mass=0.05, friction=[C.CUBE_FRICTION, 0.005, 0.0001], condim=4)
     body.add_site(name=name, size=[0.004, 0, 0], group=4)
 
 

@@ -2,21 +2,20 @@
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Grip, Move, Replan, nearest_equivalent_yaw, place_in_hand
+from hypergoal.sim_bridge.expert import GoHome, pick, place_in_hand
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose, set_static_pose
 
 PLATE_RADIUS_M = 0.06
 PLATE_HALF_HEIGHT_M = 0.005
 HOVER_Z_M = 0.15
-GRASP_Z_M = C.CUBE_HALF_M + 0.002
-RELEASE_ABOVE_PLATE_M = 0.012
+GRASP_Z_M = C.CUBE_HALF_M - 0.006  # finger tips 2 mm above the table: the whole finger pad holds the cube
+RELEASE_ABOVE_PLATE_M = 0.004
+GRASP_TRIES = 3             # a grasp that misses the cube is retried where the cube is now
 PLATES = ("plate_a", "plate_b")
 
 
@@ -50,13 +49,10 @@ class PickPlace(Task):
         return bool(on_plate and resting)
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
-        cx, cy, cyaw = scene.poses["cube"]
         px, py, _ = scene.poses[PLATES[scene.target]]
-        grasp_yaw = nearest_equivalent_yaw(cyaw, math.pi / 2)
         place_z = 2 * PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + RELEASE_ABOVE_PLATE_M
         return [
-            Move(((cx, cy, HOVER_Z_M), (cx, cy, GRASP_Z_M)), grasp_yaw, gripper=1.0),
-            Grip(0.0),
-            Replan(lambda arm: place_in_hand(arm, "cube", (px, py, place_z), HOVER_Z_M, grasp_yaw)),
+            *pick("cube", GRASP_Z_M, HOVER_Z_M, GRASP_TRIES,
+                  lambda arm, yaw: place_in_hand(arm, "cube", (px, py, place_z), HOVER_Z_M, yaw)),
             GoHome(),
         ]

@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Grip, Move, Replan, nearest_equivalent_yaw, place_in_hand
+from hypergoal.sim_bridge.expert import GoHome, pick, place_in_hand
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose
 
 HOVER_Z_M = 0.16
-GRASP_Z_M = C.CUBE_HALF_M + 0.002
+GRASP_Z_M = C.CUBE_HALF_M - 0.006  # finger tips 2 mm above the table: the whole finger pad holds the cube
+RELEASE_ABOVE_CUBE_M = 0.004  # gap under the top cube when it is let go
+GRASP_TRIES = 3             # a grasp that misses the cube is retried where the cube is now
 CUBES = ("cube_a", "cube_b")
 
 
@@ -49,13 +49,9 @@ class Stack(Task):
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
         top_name, bottom_name = self.roles(scene)
-        tx, ty, tyaw = scene.poses[top_name]
-        grasp_yaw = nearest_equivalent_yaw(tyaw, math.pi / 2)
-        place_z = 3 * C.CUBE_HALF_M + 0.008
-        return [
-            Move(((tx, ty, HOVER_Z_M), (tx, ty, GRASP_Z_M)), grasp_yaw, gripper=1.0),
-            Grip(0.0),
-            Replan(lambda arm: place_in_hand(arm, top_name, (*arm.data.site(bottom_name).xpos[:2], place_z),
-                                             HOVER_Z_M, grasp_yaw)),
-            GoHome(),
-        ]
+        place_z = 3 * C.CUBE_HALF_M + RELEASE_ABOVE_CUBE_M
+
+        def place(arm, yaw: float) -> list:
+            return place_in_hand(arm, top_name, (*arm.data.site(bottom_name).xpos[:2], place_z), HOVER_Z_M, yaw)
+
+        return [*pick(top_name, GRASP_Z_M, HOVER_Z_M, GRASP_TRIES, place), GoHome()]

@@ -1,4 +1,9 @@
-"""sweep: push the cube with the closed gripper into one of two marked zones; the goal image shows which."""
+"""sweep: push the cube with the closed gripper into one of two marked zones; the goal image shows which.
+
+The expert pushes in straight strokes, each along the cube face normal that points most toward the zone, with
+the fingers' broad side flat against that face: a face-on push translates a cube without turning it, and the
+next stroke (planned from where the cube really is) takes out what the last one left sideways.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ import mujoco
 import numpy as np
 
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, Move, Replan, Servo, nearest_equivalent_yaw
+from hypergoal.sim_bridge.expert import GoHome, Move, Replan, nearest_equivalent_yaw
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose, set_static_pose
 
@@ -16,11 +21,14 @@ ZONE_HALF_M = 0.05
 ZONES = ("zone_a", "zone_b")
 HOVER_Z_M = 0.12
 PUSH_Z_M = C.CUBE_HALF_M + 0.004
-PUSHER_HALF_M = 0.026     # closed fingers reach this far from the TCP along the closing axis
-APPROACH_GAP_M = 0.035    # free space between pusher and cube before the push starts
-OVERSHOOT_M = 0.01        # push the cube centre this far past the zone centre
-PRESS_M = 0.015           # the pusher aims this far into the cube, so it keeps pushing
+# The closed fingers push with their broad side: along the TCP's x axis (across the closing axis) the pair is a
+# 5 cm wide face, wider than the cube, which squares the cube up instead of spinning it.
+PUSHER_HALF_M = 0.02      # the fingers reach this far from the TCP along its x axis
+APPROACH_GAP_M = 0.03     # free space between pusher and cube before a stroke starts
 PUSH_SPEED_M_S = 0.12
+DONE_M = 0.015            # the cube centre is this close to the zone centre: stop pushing
+MAX_STROKES = 5
+RETREAT_M = 0.02          # back off along the stroke before lifting
 
 
 class Sweep(Task):
@@ -53,31 +61,30 @@ class Sweep(Task):
         return bool(inside and cube[2] < C.CUBE_HALF_M + 0.005)
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
-        cube = np.array(scene.poses["cube"][:2])
         zone = np.array(scene.poses[ZONES[scene.target]][:2])
-        push_dir = (zone - cube) / np.linalg.norm(zone - cube)
-        # The closing axis of the TCP at yaw psi is (sin psi, -cos psi): align it with the push direction.
-        yaw = nearest_equivalent_yaw(math.atan2(-push_dir[0], push_dir[1]), math.pi)
+        return [Replan(lambda arm: self._stroke(arm, zone, MAX_STROKES)), GoHome()]
+
+    def _stroke(self, arm, zone: np.ndarray, strokes_left: int) -> list:
+        """One straight push along the cube face normal closest to the zone direction, then plan the next."""
+        cube = arm.data.site("cube").xpos[:2].copy()
+        to_go = zone - cube
+        if np.linalg.norm(to_go) < DONE_M or strokes_left == 0:
+            return []
+        rot = arm.data.site("cube").xmat.reshape(3, 3)
+        cube_yaw = math.atan2(rot[1, 0], rot[0, 0])
+        normals = [np.array([math.cos(cube_yaw + k * math.pi / 2), math.sin(cube_yaw + k * math.pi / 2)])
+                   for k in range(4)]
+        normal = max(normals, key=lambda n: float(n @ to_go))
+        length = float(normal @ to_go)
+        # The TCP's x axis at yaw psi is (cos psi, sin psi): lay the fingers' broad side on the face.
+        yaw = nearest_equivalent_yaw(math.atan2(normal[1], normal[0]), math.pi)
         standoff = C.CUBE_HALF_M + PUSHER_HALF_M
-        start = cube - push_dir * (standoff + APPROACH_GAP_M)
-        aim = zone + push_dir * OVERSHOOT_M
-
-        def pusher_target(arm) -> np.ndarray:
-            # Stay behind the cube on the line from the cube to the aim point, pressed into it: the cube moves on.
-            now = arm.data.site("cube").xpos[:2]
-            toward = (aim - now) / max(np.linalg.norm(aim - now), 1e-6)
-            return np.array([*(now - toward * (standoff - PRESS_M)), PUSH_Z_M])
-
-        def arrived(arm) -> bool:
-            return float(np.dot(arm.data.site("cube").xpos[:2] - aim, push_dir)) > -0.002
-
-        def retreat(arm) -> list:
-            back = arm.tcp_pos_m()[:2] - push_dir * 0.03
-            return [Move(((*back, PUSH_Z_M + 0.01), (*back, HOVER_Z_M)), yaw, gripper=0.0)]
-
+        start = cube - normal * (standoff + APPROACH_GAP_M)
+        end = cube + normal * (length - standoff)
+        back = end - normal * RETREAT_M
         return [
-            Move(((*start, HOVER_Z_M), (*start, PUSH_Z_M)), yaw, gripper=0.0),
-            Servo(pusher_target, arrived, yaw, gripper=0.0, speed_m_s=PUSH_SPEED_M_S, max_ticks=120),
-            Replan(retreat),
-            GoHome(),
+            Move(((*start, HOVER_Z_M), (*start, PUSH_Z_M)), yaw, gripper=0.0, speed_m_s=PUSH_SPEED_M_S),
+            Move(((*end, PUSH_Z_M),), yaw, gripper=0.0, speed_m_s=PUSH_SPEED_M_S),
+            Move(((*back, PUSH_Z_M), (*back, HOVER_Z_M)), yaw, gripper=0.0),
+            Replan(lambda now: self._stroke(now, zone, strokes_left - 1)),
         ]

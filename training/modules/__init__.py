@@ -1,0 +1,1 @@
+"""Building blocks: image and proprio encoders, MLPs, the HyPoGen hypernetwork, the functional target MLP."""
