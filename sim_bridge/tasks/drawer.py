@@ -15,10 +15,14 @@ DEPTH_M, WIDTH_M, HEIGHT_M, WALL_M = 0.20, 0.40, 0.09, 0.008
 DRAWER_Z_M = 0.045          # drawer and handle centre height above the table
 HANDLE_STANDOFF_M = 0.05    # handle axis in front of the drawer face
 HANDLE_RADIUS_M = 0.008
-PULL_M = 0.13
+PULL_M = 0.145              # of the drawer's 0.16 m travel
 OPEN_M, CLOSED_M = 0.08, 0.03
 HOVER_ABOVE_M = 0.12
 APPROACH_OPENING = 0.6      # partly open, so the fingers straddle the handle and miss the drawer face
+APPROACH_FRONT_M = 0.03     # come down in front of the handle (robot side), clear of the drawer face
+APPROACH_LOW_M = 0.02       # ... to this height above it, then slide onto it
+PULL_SPEED_M_S = 0.12
+BACK_OFF_M = 0.015          # after letting go, move the open fingers off the handle before lifting
 DRAWERS = ("drawer_a", "drawer_b")
 HOUSING_RGBA = [0.55, 0.4, 0.3, 1.0]
 
@@ -94,11 +98,14 @@ class Drawer(Task):
         yaw = nearest_equivalent_yaw(cab_yaw + math.pi / 2, math.pi)
         pulled = handle + pull_dir * PULL_M
         up = np.array([0.0, 0.0, HOVER_ABOVE_M])
+        front = handle + pull_dir * APPROACH_FRONT_M
+        backed = pulled + pull_dir * BACK_OFF_M
         return [
-            Move((tuple(handle + up), tuple(handle)), yaw, gripper=APPROACH_OPENING),
+            Move((tuple(front + up), tuple(front + [0, 0, APPROACH_LOW_M]), tuple(handle)), yaw,
+                 gripper=APPROACH_OPENING),
             Grip(0.0),
-            Move((tuple(pulled),), yaw, gripper=0.0, speed_m_s=0.12),
+            Move((tuple(pulled),), yaw, gripper=0.0, speed_m_s=PULL_SPEED_M_S),
             Grip(1.0),
-            Move((tuple(pulled + up),), yaw, gripper=1.0),
+            Move((tuple(backed), tuple(backed + up)), yaw, gripper=1.0),
             GoHome(),
         ]

@@ -1,0 +1,27 @@
+"""The training objective (DESIGN §2): L = L_policy + lambda_pred * L_pred + lambda_dist * L_dist."""
+
+from __future__ import annotations
+
+import torch
+from torch.nn import functional as F
+
+
+def policy_loss(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """MSE between normalised action chunks (B, chunk, A)."""
+    return F.mse_loss(predicted, target)
+
+
+def prediction_loss(predicted_next: torch.Tensor, z_next: torch.Tensor) -> torch.Tensor:
+    """||Phi(z_t, a_t) - z_(t+1)||^2, averaged over the batch; the target latent carries no gradient."""
+    return (predicted_next - z_next.detach()).pow(2).sum(-1).mean()
+
+
+def distance_hinge_loss(z_t: torch.Tensor, z_next: torch.Tensor, z_goal: torch.Tensor, margin: float = 0.0
+                        ) -> torch.Tensor:
+    """mean max(0, margin + d(z_(t+1), z_g) - d(z_t, z_g)), d Euclidean: later frames must be closer to the goal."""
+    return F.relu(margin + (z_next - z_goal).norm(dim=-1) - (z_t - z_goal).norm(dim=-1)).mean()
+
+
+def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    """MSE of the privileged-state regression, each dimension divided by its dataset std ``scale``."""
+    return ((predicted - target) / scale).pow(2).mean()

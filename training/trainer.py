@@ -1,0 +1,247 @@
+"""The staged trainer: (a) encoder pretraining, (b) policy on cached latents, (c) optional fine-tuning.
+
+The loop of each stage reads top to bottom: batch -> losses -> step -> (per epoch) validate -> log -> checkpoint.
+Runs unchanged under ``torchrun`` (DistributedDataParallel, gloo): each rank draws its own batches, gradients
+are averaged, rank 0 validates and writes checkpoints.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import distributed as dist
+from torch import nn
+
+from hypergoal.training.checkpoint import load_checkpoint, save_checkpoint
+from hypergoal.training.config import TrainConfig
+from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split
+from hypergoal.training.models.policy import GoalPolicy
+from hypergoal.training.objective import STAGES, Objective
+
+LATENT_BATCH = 512
+
+
+@dataclass
+class Progress:
+    """Where training stands: ``stage`` index into STAGES, epochs completed in it, optimiser steps in all."""
+
+    stage: int = 0
+    epoch: int = 0
+    step: int = 0
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+
+def build_policy(cfg: TrainConfig, store_dims: dict[str, int]) -> GoalPolicy:
+    return GoalPolicy(cfg.model, proprio_dim=store_dims["proprio_dim"], action_dim=store_dims["action_dim"],
+                      chunk=cfg.data.chunk, privileged_dim=store_dims["privileged_dim"])
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, data_paths: list[Path], out: Path, *, seed: int = 0, resume: bool = False,
+                 max_steps: int | None = None, progress_bar: bool = True):
+        self.cfg, self.out, self.seed, self.max_steps = cfg, out, seed, max_steps
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        if self.world > 1 and not dist.is_initialized():
+            dist.init_process_group("gloo")
+        torch.set_num_threads(max(1, cfg.threads // self.world))
+        torch.manual_seed(seed + self.rank)
+        self.rng = np.random.default_rng([seed, self.rank])
+        self.store = DemoStore.load(data_paths, cfg.data)
+        self.stats = NormStats.from_store(self.store)
+        self.dims = {"proprio_dim": self.store.proprio_dim, "action_dim": self.store.action_dim,
+                     "privileged_dim": self.store.privileged_dim, "image_size_px": cfg.data.image_size_px}
+        self.policy = build_policy(cfg, self.dims)
+        scale = None
+        if self.store.privileged is not None:
+            train = self.store.privileged[self.store.split_frames("train")]
+            scale = torch.from_numpy(np.maximum(train.std(0), 1e-3).astype(np.float32))
+        self.objective = Objective(self.policy, cfg.losses, scale, cfg.augment_pad_px)
+        self.progress = Progress()
+        self._resume_state: dict[str, Any] | None = None
+        self.progress_bar = progress_bar and self.rank == 0
+        if resume and out.exists():
+            self._load(out)
+
+    # -- checkpoints -----------------------------------------------------------------------------------------------
+    def _load(self, path: Path) -> None:
+        ckpt = load_checkpoint(path)
+        if ckpt["config"] != self.cfg.to_dict():
+            raise DataError(f"--resume: {path} was trained with another config; resume with the same --config "
+                            f"and --variant, or choose another --out.")
+        self.policy.load_state_dict(ckpt["state_dict"])
+        p = ckpt["progress"]
+        self.progress = Progress(p["stage"], p["epoch"], p["step"], list(ckpt["history"]))
+        self._resume_state = {"optimizer": ckpt["optimizer"], "scheduler": ckpt["scheduler"]}
+        torch.set_rng_state(ckpt["rng"]["torch"])
+        self.rng.bit_generator.state = ckpt["rng"]["numpy"]
+
+    def _save(self, optimizer, scheduler) -> None:
+        if self.rank != 0:
+            return
+        p = self.progress
+        save_checkpoint(self.out, {
+            "config": self.cfg.to_dict(), "variant": self.cfg.model.variant, "seed": self.seed,
+            "state_dict": self.policy.state_dict(), "norm_stats": self.stats.to_dict(),
+            "dims": self.dims, "data_summary": self.store.summary(),
+            "progress": {"stage": p.stage, "epoch": p.epoch, "step": p.step}, "history": p.history,
+            "optimizer": optimizer.state_dict() if optimizer else {}, "scheduler": scheduler.state_dict()
+            if scheduler else {}, "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state}})
+
+    # -- batches ---------------------------------------------------------------------------------------------------
+    def _tensors(self, batch: dict[str, np.ndarray], stage: str, latents: torch.Tensor | None) -> dict:
+        out = {k: torch.from_numpy(batch[k]) for k in ("proprio_prev", "proprio_cur", "actions")}
+        if "privileged" in batch and stage == "pretrain":
+            out["privileged"] = torch.from_numpy(batch["privileged"])
+        for key in ("prev", "cur", "next", "goal"):
+            idx = batch[f"idx_{key}"]
+            if stage == "policy":
+                out[f"z_{key}"] = latents[torch.from_numpy(idx)]
+            else:
+                out[f"image_{key}"] = torch.from_numpy(self.store.images[idx])
+        return out
+
+    @torch.no_grad()
+    def _cache_latents(self) -> torch.Tensor:
+        self.policy.eval()
+        images = self.store.images
+        chunks = [self.policy.encode(torch.from_numpy(images[i:i + LATENT_BATCH]))
+                  for i in range(0, len(images), LATENT_BATCH)]
+        return torch.cat(chunks)
+
+    def _parameters(self, stage: str) -> list[nn.Parameter]:
+        if stage == "finetune":
+            return list(self.policy.parameters())
+        encoder = {id(p) for m in (self.policy.encoder, self.policy.privileged_head) if m is not None
+                   for p in m.parameters()}
+        if stage == "policy":
+            return [p for p in self.policy.parameters() if id(p) not in encoder]
+        if self.store.privileged is None:  # self-supervised path: the action loss trains everything
+            return list(self.policy.parameters())
+        extra = [self.policy.dynamics, self.policy.privileged_head]
+        return [p for m in [self.policy.encoder, *extra] if m is not None for p in m.parameters()]
+
+    # -- the loop ----------------------------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        epochs = {"pretrain": self.cfg.stages.pretrain_epochs, "policy": self.cfg.stages.policy_epochs,
+                  "finetune": self.cfg.stages.finetune_epochs}
+        model = self.objective
+        if self.world > 1:
+            model = nn.parallel.DistributedDataParallel(self.objective, find_unused_parameters=True)
+        started = time.monotonic()
+        for index, stage in enumerate(STAGES):
+            if index < self.progress.stage or epochs[stage] == 0:
+                continue
+            if index > self.progress.stage:
+                self.progress.stage, self.progress.epoch = index, 0
+                self._resume_state = None
+            latents = self._cache_latents() if stage == "policy" else None
+            self._run_stage(model, stage, epochs[stage], latents)
+        self.progress.stage = len(STAGES)
+        self._save(None, None)
+        return self.summary(time.monotonic() - started)
+
+    def _run_stage(self, model: nn.Module, stage: str, epochs: int, latents: torch.Tensor | None) -> None:
+        from tqdm import tqdm
+
+        params = self._parameters(stage)
+        optimizer = torch.optim.Adam(params, lr=self.cfg.optim.lr)
+        steps_per_epoch = math.ceil(len(self.store.split_frames("train")) / self.cfg.optim.batch_size)
+        total_steps = steps_per_epoch * epochs
+        if self.max_steps is not None:
+            total_steps = min(total_steps, self.max_steps)
+        scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, total_steps))
+        if self._resume_state:
+            optimizer.load_state_dict(self._resume_state["optimizer"])
+            scheduler.load_state_dict(self._resume_state["scheduler"])
+        done_steps = scheduler.last_epoch
+        for epoch in range(self.progress.epoch, epochs):
+            if done_steps >= total_steps:
+                break
+            model.train()
+            sums: dict[str, float] = {}
+            seen, t0 = 0, time.monotonic()
+            bar = tqdm(total=steps_per_epoch, desc=f"{stage} {epoch + 1}/{epochs}", disable=not self.progress_bar,
+                       leave=False)
+            for batch in iterate_split(self.store, self.stats, "train", self.cfg.optim.batch_size, self.rng):
+                terms = model(self._tensors(batch, stage, latents), stage)
+                optimizer.zero_grad(set_to_none=True)
+                terms["total"].backward()
+                nn.utils.clip_grad_norm_(params, self.cfg.optim.grad_clip)
+                optimizer.step()
+                scheduler.step()
+                n = len(batch["idx_cur"])
+                for k, v in terms.items():
+                    sums[k] = sums.get(k, 0.0) + float(v) * n
+                seen += n
+                done_steps += 1
+                self.progress.step += 1
+                bar.update(1)
+                bar.set_postfix(loss=f"{float(terms['total']):.4f}")
+                if done_steps >= total_steps:
+                    break
+            bar.close()
+            seconds = time.monotonic() - t0
+            record = {"stage": stage, "epoch": epoch + 1, "seconds": round(seconds, 2),
+                      "samples_per_s": round(seen * self.world / max(seconds, 1e-9), 1),
+                      "train": {k: v / max(seen, 1) for k, v in sums.items()},
+                      "valid": self.validate(stage, latents)}
+            self.progress.history.append(record)
+            self.progress.epoch = epoch + 1
+            self._log(record)
+            self._save(optimizer, scheduler)
+
+    @torch.no_grad()
+    def validate(self, stage: str, latents: torch.Tensor | None) -> dict[str, float]:
+        """Each loss term on held-out demos (fixed goal draws), plus the first action's joint RMSE [rad]."""
+        if not self.store.is_valid.any():
+            return {}
+        self.objective.eval()
+        rng = np.random.default_rng(12345)
+        sums: dict[str, float] = {}
+        seen = 0
+        for n_batch, batch in enumerate(iterate_split(self.store, self.stats, "valid", self.cfg.optim.batch_size,
+                                                      rng)):
+            if n_batch >= self.cfg.val_batches:
+                break
+            tensors = self._tensors(batch, "policy" if stage == "policy" else "finetune", latents)
+            terms = self.objective(tensors, "policy" if stage == "policy" else "finetune")
+            z = {k: tensors[f"z_{k}"] for k in ("prev", "cur", "goal")} if stage == "policy" else \
+                {k: self.policy.encode(tensors[f"image_{k}"]) for k in ("prev", "cur", "goal")}
+            pred = self.policy.act(z["prev"], z["cur"], z["goal"], tensors["proprio_prev"], tensors["proprio_cur"])
+            err = self.stats.denormalize_actions(pred[:, 0].numpy()) - \
+                self.stats.denormalize_actions(batch["actions"][:, 0])
+            terms["joint_rmse_rad_sq"] = torch.tensor(float((err[:, :7] ** 2).mean()))
+            n = len(batch["idx_cur"])
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + float(v) * n
+            seen += n
+        out = {k: v / max(seen, 1) for k, v in sums.items()}
+        out["joint_rmse_rad"] = math.sqrt(out.pop("joint_rmse_rad_sq"))
+        return out
+
+    def _log(self, record: dict[str, Any]) -> None:
+        if self.rank != 0:
+            return
+        train = " ".join(f"{k}={v:.4f}" for k, v in record["train"].items())
+        valid = " ".join(f"{k}={v:.4f}" for k, v in record["valid"].items())
+        print(f"[{record['stage']} {record['epoch']}] {record['samples_per_s']:.0f} samples/s  train {train}  "
+              f"| valid {valid}", flush=True)
+
+    def summary(self, seconds: float) -> dict[str, Any]:
+        last = self.progress.history[-1] if self.progress.history else {}
+        speed = {}
+        for rec in self.progress.history:
+            speed.setdefault(rec["stage"], []).append(rec["samples_per_s"])
+        return {"out": str(self.out), "variant": self.cfg.model.variant, "steps": self.progress.step,
+                "seconds": round(seconds, 1), "epochs": len(self.progress.history),
+                "samples_per_s": {k: float(np.median(v)) for k, v in speed.items()},
+                "valid": last.get("valid", {}), "data": {k: v for k, v in self.store.summary().items()
+                                                         if k != "valid_demo_names"}}
