@@ -179,12 +179,12 @@ class Trainer:
                 scheduler.step()
                 n = len(batch["idx_cur"])
                 for k, v in terms.items():
-                    sums[k] = sums.get(k, 0.0) + float(v) * n
+                    sums[k] = sums.get(k, 0.0) + float(v.detach()) * n
                 seen += n
                 done_steps += 1
                 self.progress.step += 1
                 bar.update(1)
-                bar.set_postfix(loss=f"{float(terms['total']):.4f}")
+                bar.set_postfix(loss=f"{float(terms['total'].detach()):.4f}")
                 if done_steps >= total_steps:
                     break
             bar.close()

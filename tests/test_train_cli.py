@@ -1,0 +1,164 @@
+"""hypergoal-train end to end on small demo files: learning, checkpoints, resume, determinism, DDP, bad input."""
+
+import json
+import pickle
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from hypergoal.training.checkpoint import CheckpointError, load_checkpoint
+from hypergoal.training.config import load_train_config
+from hypergoal.training.trainer import Trainer, build_policy
+from tests.train_fixtures import write_config, write_demos
+
+
+def train(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "hypergoal.training.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=600, **kw)
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    return write_demos(tmp_path_factory.mktemp("demos") / "demos.hdf5")
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory):
+    return write_config(tmp_path_factory.mktemp("cfg") / "tiny.yaml")
+
+
+@pytest.mark.parametrize("variant", ["full", "goal", "gcbc", "hyperzero"])
+def test_a_tiny_run_lowers_the_bc_loss(tmp_path, demos, config, variant):
+    cfg = load_train_config(config).with_overrides(variant=variant, policy_epochs=25)
+    trainer = Trainer(cfg, [demos], tmp_path / "model.pt", seed=0, progress_bar=False)
+    summary = trainer.run()
+    policy_epochs = [h for h in trainer.progress.history if h["stage"] == "policy"]
+    assert policy_epochs[-1]["train"]["policy"] < 0.6 * policy_epochs[0]["train"]["policy"]
+    assert summary["valid"]["policy"] < 1.0 and summary["valid"]["joint_rmse_rad"] > 0
+
+
+def test_checkpoint_round_trip(tmp_path, demos, config):
+    out = tmp_path / "model.pt"
+    proc = train("--data", demos, "--out", out, "--config", config, "--max-steps", "3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    ckpt = load_checkpoint(out)
+    assert ckpt["variant"] == "full" and ckpt["norm_stats"]["action_mean"]
+    assert ckpt["data_summary"]["demos"] == 8 and summary["steps"] == ckpt["progress"]["step"]
+    cfg = load_train_config(config)
+    policy = build_policy(cfg, ckpt["dims"])
+    policy.load_state_dict(ckpt["state_dict"])
+    z = torch.randn(2, 16)
+    s = torch.randn(2, 8)
+    with torch.no_grad():
+        a = policy.act(z, z, z, s, s)
+        policy.load_state_dict(load_checkpoint(out)["state_dict"])
+        assert torch.equal(a, policy.act(z, z, z, s, s))
+
+
+def test_same_seed_same_weights(tmp_path, demos, config):
+    outs = [tmp_path / f"m{i}.pt" for i in range(3)]
+    for out, seed in zip(outs, (7, 7, 8)):
+        assert train("--data", demos, "--out", out, "--config", config, "--max-steps", "2", "--seed", seed,
+                     ).returncode == 0
+    a, b, c = (load_checkpoint(o)["state_dict"] for o in outs)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def test_resume_continues_where_a_killed_run_stopped(tmp_path, demos, config):
+    """A run killed mid-way and resumed ends with the same history and the same weights as one never stopped."""
+    args = ["--data", demos, "--config", config, "--epochs", "40", "--seed", "3"]
+    whole = tmp_path / "whole.pt"
+    assert train(*args, "--out", whole).returncode == 0
+    cut = tmp_path / "cut.pt"
+    proc = subprocess.Popen([sys.executable, "-m", "hypergoal.training.cli", *map(str, args), "--out", str(cut)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        try:
+            if load_checkpoint(cut)["progress"]["stage"] == 1 and load_checkpoint(cut)["progress"]["epoch"] >= 2:
+                break
+        except CheckpointError:
+            pass
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    stopped = load_checkpoint(cut)["progress"]
+    assert stopped["stage"] == 1 and 2 <= stopped["epoch"] < 40
+    assert train(*args, "--out", cut, "--resume").returncode == 0
+    a, b = load_checkpoint(whole), load_checkpoint(cut)
+    assert [(h["stage"], h["epoch"]) for h in a["history"]] == [(h["stage"], h["epoch"]) for h in b["history"]]
+    assert all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in a["state_dict"])
+    mismatch = train(*args[:-4], "--epochs", "9", "--out", cut, "--resume")
+    assert mismatch.returncode == 1 and "another config" in mismatch.stderr
+
+
+def test_self_supervised_path_without_privileged_state(tmp_path, config):
+    demos = write_demos(tmp_path / "plain.hdf5", privileged=False)
+    proc = train("--data", demos, "--out", tmp_path / "m.pt", "--config", config, "--json")
+    assert proc.returncode == 0, proc.stderr
+    history = load_checkpoint(tmp_path / "m.pt")["history"]
+    assert "privileged" not in history[0]["train"] and "policy" in history[0]["train"]
+
+
+def test_runs_unchanged_under_torchrun_with_two_processes(tmp_path, demos, config):
+    out = tmp_path / "ddp.pt"
+    proc = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+                           "--master_port", "29531", "-m", "hypergoal.training.cli", "--data", str(demos), "--out",
+                           str(out), "--config", str(config), "--max-steps", "3", "--json"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ckpt = load_checkpoint(out)
+    assert ckpt["progress"]["step"] >= 3
+    assert all(torch.isfinite(v).all() for v in ckpt["state_dict"].values() if v.is_floating_point())
+
+
+@pytest.mark.parametrize("case,message", [
+    ("missing", "does not exist"), ("no_keys", "joint_pos"), ("short", "fewer than the 2"), ("empty", "no demos")])
+def test_bad_input_is_one_sentence_and_exit_1(tmp_path, config, case, message):
+    path = tmp_path / "d.hdf5"
+    if case == "no_keys":
+        write_demos(path, drop_key="joint_pos")
+    elif case == "short":
+        write_demos(path, frames=1)
+    elif case == "empty":
+        import h5py
+        with h5py.File(path, "w") as f:
+            f.create_group("data")
+    proc = train("--data", path, "--out", tmp_path / "m.pt", "--config", config)
+    assert proc.returncode == 1
+    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1
+    assert message in proc.stderr.lower()
+    assert not (tmp_path / "m.pt").exists()
+
+
+def test_existing_out_needs_resume_or_force(tmp_path, demos, config):
+    out = tmp_path / "m.pt"
+    out.write_bytes(b"x")
+    proc = train("--data", demos, "--out", out, "--config", config)
+    assert proc.returncode == 1 and "--resume" in proc.stderr and out.read_bytes() == b"x"
+
+
+class _Evil:
+    def __reduce__(self):
+        return (print, ("pwned",))
+
+
+def test_checkpoint_that_would_run_code_is_refused(tmp_path):
+    path = tmp_path / "evil.pt"
+    torch.save({"format": "hypergoal-checkpoint", "payload": _Evil()}, path)
+    with pytest.raises(CheckpointError, match="could run code"):
+        load_checkpoint(path)
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")
+    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="not a hypergoal checkpoint"):
+        load_checkpoint(tmp_path / "other.pt")
+    assert pickle  # pickle is what torch.load(weights_only=True) refuses to run

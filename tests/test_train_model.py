@@ -1,0 +1,146 @@
+"""The learning modules: theta layout, generated layers, shaping losses, variants, against independent references."""
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from hypergoal.theta import ThetaLayout, mlp_forward
+from hypergoal.training import losses
+from hypergoal.training.models.config import ModelConfig
+from hypergoal.training.models.policy import GoalPolicy, count_parameters
+from hypergoal.training.modules.hypernet import HyperZeroHeads, HyPoGen
+from hypergoal.training.modules.mlp import target_mlp
+
+SMALL = dict(latent_dim=16, policy_hidden=(32, 32), cond_dim=24, blocks=3, width=16, gcbc_hidden=(64, 64),
+             hyperzero_width=32, dynamics_hidden=32, encoder_channels=8, encoder_keypoints=8)
+
+
+def make_policy(variant: str, **kw) -> GoalPolicy:
+    torch.manual_seed(0)
+    return GoalPolicy(ModelConfig(variant=variant, **{**SMALL, **kw}), proprio_dim=8, action_dim=8, chunk=2,
+                      privileged_dim=5)
+
+
+def latents(b=4, d=16, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    return [torch.randn(b, d, generator=g) for _ in range(3)] + [torch.randn(b, 8, generator=g) for _ in range(2)]
+
+
+def test_theta_has_exactly_the_target_mlps_parameter_count():
+    layout = ThetaLayout((40, 32, 32, 16))
+    reference = nn.Sequential(nn.Linear(40, 32), nn.SiLU(), nn.Linear(32, 32), nn.SiLU(), nn.Linear(32, 16))
+    assert layout.size == count_parameters(reference)
+    theta = HyPoGen(layout, 12, blocks=2, width=8)(torch.randn(3, 12)).dense()
+    assert theta.shape == (3, layout.size)
+
+
+def test_target_mlp_matches_numpy_reference_and_has_no_last_activation():
+    layout = ThetaLayout((6, 5, 4, 3))
+    rng = np.random.default_rng(0)
+    theta = rng.normal(size=(2, layout.size))
+    x = rng.normal(size=(2, 6))
+    got = target_mlp(torch.tensor(theta), layout, torch.tensor(x)).numpy()
+    np.testing.assert_allclose(got, mlp_forward(theta, layout, x), rtol=1e-10)
+    # by hand: two SiLU layers, then a purely linear one (outputs can be very negative)
+    h = x
+    for n, s in enumerate(layout.layers):
+        w = theta[:, s.weight_offset:s.bias_offset].reshape(2, s.out_dim, s.in_dim)
+        h = np.einsum("boi,bi->bo", w, h) + theta[:, s.bias_offset:s.end]
+        if n < 2:
+            h = h / (1 + np.exp(-h))
+    np.testing.assert_allclose(got, h, rtol=1e-10)
+
+
+@pytest.mark.parametrize("make", [lambda lay: HyPoGen(lay, 12, blocks=3, width=8, rank=2),
+                                  lambda lay: HyperZeroHeads(lay, 12, width=16, rank=2)])
+def test_factorised_weights_equal_their_dense_form(make):
+    layout = ThetaLayout((10, 9, 8, 7))
+    torch.manual_seed(3)
+    with torch.no_grad():
+        lowrank = make(layout)(torch.randn(5, 12))
+        x = torch.randn(5, 10)
+        np.testing.assert_allclose(lowrank.forward(x).numpy(), target_mlp(lowrank.dense(), layout, x).numpy(),
+                                   atol=1e-5)
+
+
+def test_every_generated_layer_gets_gradient():
+    layout = ThetaLayout((10, 9, 8, 7))
+    torch.manual_seed(0)
+    hyper = HyPoGen(layout, 12, blocks=3, width=8, rank=2)
+    theta = hyper(torch.randn(4, 12)).dense()
+    theta.retain_grad()
+    target_mlp(theta, layout, torch.randn(4, 10)).pow(2).sum().backward()
+    for s in layout.layers:
+        assert theta.grad[:, s.weight_offset:s.bias_offset].abs().sum() > 0
+        assert theta.grad[:, s.bias_offset:s.end].abs().sum() > 0
+    for decoder in hyper.blocks[0].decode:
+        assert decoder.weight.grad.abs().sum() > 0
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in hyper.template.weights)
+    assert hyper.steps.grad.abs().min() > 0  # every block's step size is used
+
+
+def test_refinement_moves_theta_away_from_the_template():
+    layout = ThetaLayout((10, 9, 8, 7))
+    hyper = HyPoGen(layout, 12, blocks=2, width=8)
+    with torch.no_grad():
+        a, b = hyper(torch.randn(1, 12)).dense(), hyper(torch.randn(1, 12)).dense()
+    assert (a - b).abs().max() > 1e-4  # the conditioning changes every layer's weights
+    for s in layout.layers:
+        assert (a - b)[:, s.weight_offset:s.end].abs().max() > 1e-4
+
+
+def test_goal_variant_ignores_the_current_latent_and_full_does_not():
+    z_prev, z_cur, z_goal, s_prev, s_cur = latents()
+    other = torch.randn_like(z_cur)
+    with torch.no_grad():
+        goal = make_policy("goal")
+        assert torch.equal(goal.theta(z_cur, z_goal).dense(), goal.theta(other, z_goal).dense())
+        full = make_policy("full")
+        assert not torch.allclose(full.theta(z_cur, z_goal).dense(), full.theta(other, z_goal).dense())
+
+
+@pytest.mark.parametrize("variant", ["full", "goal", "gcbc", "hyperzero"])
+def test_every_variant_acts_and_depends_on_the_goal(variant):
+    policy = make_policy(variant)
+    z_prev, z_cur, z_goal, s_prev, s_cur = latents()
+    with torch.no_grad():
+        a = policy.act(z_prev, z_cur, z_goal, s_prev, s_cur)
+        b = policy.act(z_prev, z_cur, torch.randn_like(z_goal), s_prev, s_cur)
+    assert a.shape == (4, 2, 8)
+    assert not torch.allclose(a, b)
+
+
+def test_baselines_have_a_comparable_parameter_count():
+    counts = {v: count_parameters(make_policy(v, **{"gcbc_hidden": (96, 96)})) for v in ("full", "gcbc", "hyperzero")}
+    assert 0.33 < counts["gcbc"] / counts["full"] < 3 and 0.33 < counts["hyperzero"] / counts["full"] < 3
+
+
+def test_distance_hinge_is_zero_on_a_monotone_approach_and_positive_otherwise():
+    goal = torch.zeros(1, 3)
+    approach = torch.tensor([[3.0, 0, 0], [2.0, 0, 0], [1.0, 0, 0], [0.5, 0, 0]])
+    g = goal.expand(3, -1)
+    assert losses.distance_hinge_loss(approach[:-1], approach[1:], g) == 0
+    away = approach.flip(0)
+    assert losses.distance_hinge_loss(away[:-1], away[1:], g) > 0
+    # a margin beta asks for progress: standing still costs beta
+    still = torch.ones(2, 3)
+    assert losses.distance_hinge_loss(still, still, torch.zeros(2, 3), margin=0.1) == pytest.approx(0.1)
+
+
+def test_prediction_loss_does_not_pull_the_target_latent():
+    z_next = torch.randn(4, 6, requires_grad=True)
+    pred = torch.randn(4, 6, requires_grad=True)
+    losses.prediction_loss(pred, z_next).backward()
+    assert z_next.grad is None and pred.grad.abs().sum() > 0
+
+
+def test_model_config_rejects_bad_values():
+    from hypergoal.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="variants are: full, goal, gcbc, hyperzero"):
+        ModelConfig(variant="big")
+    with pytest.raises(ConfigError, match="must be positive"):
+        ModelConfig(latent_dim=0)
+    with pytest.raises(ConfigError, match="unknown model settings"):
+        ModelConfig.from_dict({"latnet_dim": 3})

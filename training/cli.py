@@ -1,0 +1,56 @@
+"""hypergoal-train: train a goal-conditioned policy from demos with the staged schedule (DESIGN §2)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.errors import HypergoalError
+from hypergoal.training.models.config import VARIANTS
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hypergoal-train", description=__doc__.splitlines()[0])
+    p.add_argument("--data", required=True, nargs="+", type=Path, help="one or more demo HDF5 files")
+    p.add_argument("--out", required=True, type=Path, help="checkpoint to write (e.g. run/model.pt)")
+    p.add_argument("--variant", choices=VARIANTS, help="overrides the config's model.variant")
+    p.add_argument("--config", type=Path, help="training YAML (default: config/train/default.yaml)")
+    p.add_argument("--epochs", type=int, help="epochs of the policy stage (b), overriding the config")
+    p.add_argument("--max-steps", type=int, help="cap on optimiser steps per stage (quick runs)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true", help="continue the run saved at --out")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out without --resume")
+    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    args = parser().parse_args(argv)
+    for value, name in ((args.epochs, "--epochs"), (args.max_steps, "--max-steps")):
+        if value is not None and value < 1:
+            raise HypergoalError(f"{name} must be at least 1, got {value}.")
+    if args.out.exists() and not (args.resume or args.force):
+        raise HypergoalError(f"{args.out} already exists; pass --resume to continue it or --force to start over.")
+    from hypergoal.training.config import load_train_config
+    from hypergoal.training.trainer import Trainer
+
+    cfg = load_train_config(args.config).with_overrides(variant=args.variant, policy_epochs=args.epochs)
+    trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps)
+    summary = trainer.run()
+    valid = summary["valid"]
+    line = (f"{summary['variant']} model -> {args.out} after {summary['steps']} steps in {summary['seconds']:.0f} s"
+            + (f"; valid action MSE {valid['policy']:.4f} (normalised), first-action joint RMSE "
+               f"{valid['joint_rmse_rad']:.4f} rad" if "policy" in valid else ""))
+    if trainer.rank == 0:
+        print_summary([line], summary, args.json)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
