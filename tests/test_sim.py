@@ -117,3 +117,30 @@ def test_camera_perturbations_are_off_by_default_and_change_the_image():
         again = plain.reset("pick_place", "d0", 4).image.astype(int)
     assert np.array_equal(a, again)
     assert np.abs(a - b).mean() > 3
+
+
+def test_rendering_does_not_change_the_physics(arm):
+    with_images = run_expert_episode(arm, "sweep", "d1", seed=9, action_noise_rad=0.03)
+    without = run_expert_episode(arm, "sweep", "d1", seed=9, action_noise_rad=0.03, record_images=False)
+    assert np.array_equal(with_images.actions, without.actions)
+    assert np.array_equal(with_images.joint_pos, without.joint_pos)
+    assert with_images.succeeded == without.succeeded
+
+
+def test_noise_only_in_free_space(arm):
+    """DART noise is allowed only while the hand moves with its target above noise_above_m."""
+    from hypergoal.sim_bridge.expert import Expert
+
+    arm.reset("pick_place", "d0", 6)
+    expert = Expert(arm, arm.task.plan(arm.model, arm.data, arm.scene))
+    allowed, heights = [], []
+    while (action := expert.act()) is not None:
+        allowed.append(expert.noise_allowed)
+        heights.append(expert._target_z)
+        arm.apply(action[:7], action[7])
+    allowed, heights = np.array(allowed), np.array(heights)
+    threshold = arm.cfg.expert.noise_above_m
+    assert allowed.mean() > 0.3  # most of the transit is perturbed
+    assert np.all(heights[allowed] >= threshold)
+    assert not allowed[heights < threshold].any()
+    assert not allowed[-int(arm.cfg.expert.settle_s * arm.cfg.control_hz):].any()  # the settle at home is clean

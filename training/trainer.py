@@ -26,6 +26,9 @@ from hypergoal.training.models.policy import GoalPolicy
 from hypergoal.training.objective import STAGES, Objective
 
 LATENT_BATCH = 512
+# Privileged targets are divided by their std; dimensions that barely move (a plate's height) would otherwise
+# turn millimetres into huge normalised errors. In metres for positions, and far below a grasp flag's std.
+PRIVILEGED_SCALE_FLOOR = 0.01
 
 
 @dataclass
@@ -62,7 +65,7 @@ class Trainer:
         scale = None
         if self.store.privileged is not None:
             train = self.store.privileged[self.store.split_frames("train")]
-            scale = torch.from_numpy(np.maximum(train.std(0), 1e-3).astype(np.float32))
+            scale = torch.from_numpy(np.maximum(train.std(0), PRIVILEGED_SCALE_FLOOR).astype(np.float32))
         self.objective = Objective(self.policy, cfg.losses, scale, cfg.augment_pad_px)
         self.progress = Progress()
         self._resume_state: dict[str, Any] | None = None
