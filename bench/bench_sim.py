@@ -76,7 +76,8 @@ def main() -> None:
     args = p.parse_args()
     low = bench_render(args.frames, low_poly=True)
     high = bench_render(args.frames, low_poly=False)
-    print(f"render 128x128, low-poly meshes:  median {low[0]:.2f} ms ({1e3 / low[0]:.0f} frames/s), p99 {low[1]:.2f} ms")
+    print(f"render 128x128, low-poly meshes:  median {low[0]:.2f} ms ({1e3 / low[0]:.0f} frames/s), "
+          f"p99 {low[1]:.2f} ms")
     print(f"render 128x128, detailed meshes:  median {high[0]:.2f} ms ({1e3 / high[0]:.0f} frames/s), "
           f"p99 {high[1]:.2f} ms")
     print(f"  low-poly speed-up: {high[0] / low[0]:.2f}x")

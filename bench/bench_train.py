@@ -63,7 +63,8 @@ def main() -> None:
             model_cfg = ModelConfig.from_dict({**cfg.model.to_dict(), "variant": variant})
             policy = GoalPolicy(model_cfg, proprio_dim=PROPRIO, action_dim=ACTION, chunk=cfg.data.chunk,
                                 privileged_dim=PRIVILEGED)
-            objective = Objective(policy, cfg.losses, torch.ones(PRIVILEGED), cfg.augment_pad_px)
+            objective = Objective(policy, cfg.losses, (torch.zeros(PRIVILEGED), torch.ones(PRIVILEGED)),
+                                  cfg.augment_pad_px)
             data = batch(stage, args.batch, cfg)
             if stage == "pretrain":
                 data.pop("image_prev")

@@ -12,6 +12,7 @@ import yaml
 
 from hypergoal.errors import ConfigError
 
+
 def _config_dir() -> Path:
     # The repository's top-level config/ folder is installed as the data package hypergoal._config.
     spec = importlib.util.find_spec("hypergoal._config")
@@ -34,7 +35,7 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
     try:
         text = path.read_text()
     except OSError as err:
-        raise ConfigError(f"cannot read config file {path} ({err.strerror}); check the path.") from err
+        raise ConfigError(f"cannot read config file {path} ({err.strerror or err}); check the path.") from err
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
@@ -45,12 +46,14 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
 
 
 def require_finite(name: str, values: Any, *, positive: bool = False) -> tuple[float, ...]:
-    """Return ``values`` as a tuple of floats, refusing NaN, inf and (optionally) values <= 0."""
+    """Return ``values`` (a number or a list) as a tuple of floats, refusing NaN, inf and (optionally) values <= 0."""
     items = values if isinstance(values, (list, tuple)) else [values]
     try:
         floats = tuple(float(v) for v in items)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"config value {name} must be numbers, got {values!r}.") from err
+    if not floats:
+        raise ConfigError(f"config value {name} must hold at least one number, got {values!r}.")
     if not all(math.isfinite(v) for v in floats):
         raise ConfigError(f"config value {name} must be finite, got {values!r}.")
     if positive and not all(v > 0 for v in floats):
@@ -58,9 +61,18 @@ def require_finite(name: str, values: Any, *, positive: bool = False) -> tuple[f
     return floats
 
 
+def _point_m(name: str, values: Any) -> tuple[float, float, float]:
+    """A finite (x, y, z) point [m] from the config."""
+    floats = require_finite(name, values)
+    if len(floats) != 3:
+        raise ConfigError(f"config value {name} must be three numbers (x, y, z), got {values!r}.")
+    return floats[0], floats[1], floats[2]
+
+
 @dataclass(frozen=True)
 class CameraConfig:
-    """The fixed front camera. Position and look-at point in the world frame [m]."""
+    """The fixed front camera: image size [px], vertical field of view [deg], position and look-at point in the
+    world frame [m]."""
 
     name: str
     width_px: int
@@ -89,12 +101,14 @@ class ExpertConfig:
     noise_above_m: float      # DART noise only while the hand's target is this high above the table
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any]) -> "ExpertConfig":
+    def from_dict(cls, raw: dict[str, Any]) -> ExpertConfig:
         """Validate the ``expert`` section: every value a positive number, every field present."""
         known = set(cls.__dataclass_fields__)
-        if set(raw) != known:
+        if not isinstance(raw, dict) or set(raw) != known:
+            given = set(raw) if isinstance(raw, dict) else set()
             raise ConfigError(f"the expert section of the sim config must have exactly the keys "
-                              f"{', '.join(sorted(known))}.")
+                              f"{', '.join(sorted(known))} (missing: {', '.join(sorted(known - given)) or 'none'}; "
+                              f"unknown: {', '.join(sorted(given - known)) or 'none'}).")
         values: dict[str, Any] = {k: require_finite(f"expert.{k}", v, positive=True)[0] for k, v in raw.items()}
         values["ik_iterations"] = int(values["ik_iterations"])
         return cls(**values)
@@ -102,7 +116,8 @@ class ExpertConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator timing, camera and rendering. ``substeps`` = control period / physics step."""
+    """Simulator timing, camera and rendering: control rate [Hz], physics step [s], shadow map size [px],
+    multisampling samples, episode limit [s]. ``substeps`` = control period / physics step."""
 
     control_hz: float
     sim_dt_s: float
@@ -114,14 +129,17 @@ class SimConfig:
 
     @property
     def control_dt_s(self) -> float:
+        """The control period [s]."""
         return 1.0 / self.control_hz
 
     @property
     def substeps(self) -> int:
+        """Physics steps per control period (at least 1)."""
         return max(1, round(self.control_dt_s / self.sim_dt_s))
 
     @property
     def max_episode_steps(self) -> int:
+        """The episode limit in control ticks."""
         return int(round(self.max_episode_s * self.control_hz))
 
 
@@ -136,20 +154,21 @@ def load_sim_config(path: Path | str | None = None) -> SimConfig:
             width_px=int(require_finite("camera.width_px", cam["width_px"], positive=True)[0]),
             height_px=int(require_finite("camera.height_px", cam["height_px"], positive=True)[0]),
             fovy_deg=require_finite("camera.fovy_deg", cam["fovy_deg"], positive=True)[0],
-            pos_m=require_finite("camera.pos_m", cam["pos_m"]),  # type: ignore[arg-type]
-            lookat_m=require_finite("camera.lookat_m", cam["lookat_m"]),  # type: ignore[arg-type]
+            pos_m=_point_m("camera.pos_m", cam["pos_m"]),
+            lookat_m=_point_m("camera.lookat_m", cam["lookat_m"]),
         )
         expert_cfg = ExpertConfig.from_dict(expert)
         return SimConfig(
             control_hz=require_finite("control_hz", raw["control_hz"], positive=True)[0],
             sim_dt_s=require_finite("sim_dt_s", raw["sim_dt_s"], positive=True)[0],
             camera=camera,
-            shadow_size_px=int(render["shadow_size_px"]),
-            offscreen_samples=int(render["offscreen_samples"]),
+            shadow_size_px=int(require_finite("render.shadow_size_px", render["shadow_size_px"], positive=True)[0]),
+            offscreen_samples=int(require_finite("render.offscreen_samples", render["offscreen_samples"])[0]),
             expert=expert_cfg,
             max_episode_s=require_finite("max_episode_s", raw["max_episode_s"], positive=True)[0],
         )
     except KeyError as err:
         raise ConfigError(f"config file {path} lacks the key {err}; see the shipped config/sim.yaml.") from err
     except TypeError as err:
-        raise ConfigError(f"config file {path} has an unexpected value ({err}).") from err
+        raise ConfigError(f"config file {path} has a value of the wrong kind ({err}); see the shipped "
+                          f"config/sim.yaml.") from err

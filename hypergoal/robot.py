@@ -29,6 +29,7 @@ class RobotDescription:
 
     @property
     def n_joints(self) -> int:
+        """The number of arm joints (the gripper not included)."""
         return len(self.joint_names)
 
 
@@ -49,15 +50,17 @@ def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
         }
         gripper = require_finite("gripper_width_max_m", raw["gripper_width_max_m"], positive=True)[0]
     except KeyError as err:
-        raise ConfigError(f"robot file {path} lacks the key {err}.") from err
+        raise ConfigError(f"robot file {path} lacks the key {err}; see the shipped config/robots/panda.yaml.") from err
     for key, arr in arrays.items():
         if arr.shape != (len(names),):
-            raise ConfigError(f"robot file {path}: {key} has {arr.size} values for {len(names)} joints.")
+            raise ConfigError(f"robot file {path}: {key} has {arr.size} values for {len(names)} joints; give one "
+                              f"value per joint.")
     if not np.all(arrays["joint_lower_rad"] < arrays["joint_upper_rad"]):
-        raise ConfigError(f"robot file {path}: every joint_lower_rad must be below its joint_upper_rad.")
+        raise ConfigError(f"robot file {path}: every joint_lower_rad must be below its joint_upper_rad; fix the "
+                          f"limits.")
     home = arrays["home_rad"]
     if np.any(home < arrays["joint_lower_rad"]) or np.any(home > arrays["joint_upper_rad"]):
-        raise ConfigError(f"robot file {path}: home_rad lies outside the joint limits.")
+        raise ConfigError(f"robot file {path}: home_rad lies outside the joint limits; move it inside them.")
     for arr in arrays.values():
         arr.setflags(write=False)
     return RobotDescription(name=str(raw.get("name", path.stem)), joint_names=names,

@@ -15,9 +15,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.cli_util import EXIT_EXPERT_FAILED, EXIT_OK, print_summary, run_cli
 from hypergoal.errors import HypergoalError
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
+
+DEMO_UPSCALE = 4  # the demo video shows each camera pixel as a DEMO_UPSCALE x DEMO_UPSCALE block
 
 
 def parser() -> argparse.ArgumentParser:
@@ -28,19 +30,20 @@ def parser() -> argparse.ArgumentParser:
         s = sub.add_parser(name, help=help_text)
         s.add_argument("--task", required=True, choices=list(TASKS))
         s.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
-        s.add_argument("--seed", type=int, default=0)
-        s.add_argument("--out", type=Path, required=True)
+        s.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+        s.add_argument("--out", type=Path, required=True, help=f"{'PNG' if name == 'goal' else 'MP4'} file to write")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
         s.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
 
 
 def _check_out(path: Path, force: bool, suffix: str) -> None:
+    """Refuse a wrong suffix, an existing file without ``force`` and a folder that cannot be written."""
     if path.suffix.lower() != suffix:
-        raise HypergoalError(f"--out must end in {suffix}, got {path}.")
+        raise HypergoalError(f"--out must end in {suffix}, got {path}; name a {suffix} file.")
     if path.exists() and not force:
         raise HypergoalError(f"{path} already exists; pass --force to overwrite it.")
-    if not os.access(path.parent if str(path.parent) else ".", os.W_OK):
+    if not os.access(path.parent, os.W_OK):
         raise HypergoalError(f"cannot write into {path.parent}; choose a writable --out.")
 
 
@@ -51,7 +54,8 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
-    """Run the expert on the scene, write its final frame to ``out`` (PNG) and the scene to ``out``.json."""
+    """Run the expert on the scene, write its final frame to ``out`` (PNG) and the scene and camera to the
+    ``.json`` file beside it; returns the summary (see ``--json``)."""
     from hypergoal.sim_bridge.episode import run_expert_episode
     from hypergoal.sim_bridge.sim_arm import SimArm
 
@@ -63,6 +67,8 @@ def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
     if not ep.succeeded:
         raise HypergoalError(f"the {task} expert did not finish the scene of seed {seed}; choose another --seed.")
     ok, png = cv2.imencode(".png", cv2.cvtColor(ep.images[-1], cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise HypergoalError("OpenCV could not encode the goal image as PNG; reinstall opencv-python-headless.")
     meta = {**scene, "camera": {"name": camera.name, "width_px": camera.width_px, "height_px": camera.height_px,
                                 "fovy_deg": camera.fovy_deg, "pos_m": list(camera.pos_m),
                                 "lookat_m": list(camera.lookat_m)},
@@ -73,7 +79,8 @@ def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
 
 
 def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
-    """Run the expert on the scene and write the camera frames (upscaled 4x) as an MP4."""
+    """Run the expert on the scene and write the camera frames (upscaled ``DEMO_UPSCALE`` times) as an MP4 at the
+    control rate; returns the summary (see ``--json``)."""
     from hypergoal.sim_bridge.episode import run_expert_episode
     from hypergoal.sim_bridge.sim_arm import SimArm
 
@@ -83,9 +90,13 @@ def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
         fps = arm.cfg.control_hz
     tmp = out.with_name(f".{out.name}.partial.mp4")
     h, w = ep.images.shape[1:3]
-    video = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (4 * w, 4 * h))
+    video = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (DEMO_UPSCALE * w, DEMO_UPSCALE * h))
+    if not video.isOpened():
+        raise HypergoalError(f"OpenCV cannot write an MP4 video at {tmp}; check that its folder is writable and "
+                             f"that opencv-python-headless is installed.")
+    block = np.ones((DEMO_UPSCALE, DEMO_UPSCALE, 1), dtype=np.uint8)
     for frame in ep.images:
-        big = np.kron(frame, np.ones((4, 4, 1), dtype=np.uint8))
+        big = np.kron(frame, block)
         video.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
     video.release()
     os.replace(tmp, out)
@@ -97,15 +108,16 @@ def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
     if args.command == "goal":
         s = write_goal(args.task, args.difficulty, args.seed, args.out, force=args.force)
-        lines = [f"goal of {args.task} {args.difficulty} seed {args.seed} (target {s['target']}) -> {s['out']}, "
-                 f"{s['json']}"]
+        lines = [(f"goal of {args.task} {args.difficulty} seed {args.seed} (target {s['target']}) -> {s['out']}, "
+                  f"{s['json']}")]
         print_summary(lines, s, args.json)
-        return 0
+        return EXIT_OK
     s = write_demo(args.task, args.difficulty, args.seed, args.out, force=args.force)
     verdict = "succeeded" if s["success"] else "FAILED"
-    print_summary([f"expert {verdict} on {args.task} {args.difficulty} seed {args.seed} in {s['steps']} steps; "
-                   f"video -> {s['out']}"], s, args.json)
-    return 0 if s["success"] else 3
+    line = (f"expert {verdict} on {args.task} {args.difficulty} seed {args.seed} in {s['steps']} steps; "
+            f"video -> {s['out']}")
+    print_summary([line], s, args.json)
+    return EXIT_OK if s["success"] else EXIT_EXPERT_FAILED
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,25 +14,34 @@ import sys
 import time
 from pathlib import Path
 
-from hypergoal.cli_util import EXIT_INTERRUPTED, print_summary, run_cli
+from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, print_summary, run_cli
 from hypergoal.errors import HypergoalError
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
 
-#: attempts allowed per requested demo before the collection gives up on a broken expert
+#: seeds tried are MAX_ATTEMPTS_PER_DEMO per requested demo plus EXTRA_ATTEMPTS, then the collection gives up on a
+#: broken expert
 MAX_ATTEMPTS_PER_DEMO = 2
+EXTRA_ATTEMPTS = 10
+DEFAULT_WORKERS = 2
 
-_ARM = None
+_ARM = None  # each worker process's own SimArm, made by _init_worker
 
 
 def _positive_int(text: str) -> int:
-    value = int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
 
 
 def _nonnegative_float(text: str) -> float:
-    value = float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text}")
     return value
@@ -45,7 +54,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", required=True, type=_positive_int, help="number of demos to store")
     p.add_argument("--seed", type=int, default=0, help="first scene seed (default 0)")
     p.add_argument("--out", required=True, type=Path, help="HDF5 file to write")
-    p.add_argument("--workers", type=_positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--workers", type=_positive_int, default=DEFAULT_WORKERS,
+                   help=f"worker processes (default {DEFAULT_WORKERS})")
     p.add_argument("--action-noise", type=_nonnegative_float, default=0.0, metavar="SIGMA_RAD",
                    help="DART noise: the arm executes target + N(0, sigma) per joint; the clean target is stored")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
@@ -61,6 +71,7 @@ def _init_worker() -> None:
 
 
 def _run(job: tuple[str, str, int, float]):
+    """One (task, difficulty, seed, action_noise_rad) episode in a worker; None when Ctrl-C interrupted it."""
     from hypergoal.sim_bridge.episode import run_expert_episode
 
     try:
@@ -69,7 +80,7 @@ def _run(job: tuple[str, str, int, float]):
         return None
 
 
-def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = 2,
+def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = DEFAULT_WORKERS,
             action_noise_rad: float = 0.0, force: bool = False, progress: bool = True) -> dict:
     """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``)."""
     from tqdm import tqdm
@@ -82,13 +93,17 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
         "task": task, "difficulty": difficulty, "control_hz": cfg.control_hz, "camera": cfg.camera.name,
         "image_size": [cfg.camera.height_px, cfg.camera.width_px], "action_noise_rad": action_noise_rad}}
     writer = DemoWriter(out, env_args, force=force, split_seed=seed)
-    max_attempts = MAX_ATTEMPTS_PER_DEMO * episodes + 10
+    max_attempts = MAX_ATTEMPTS_PER_DEMO * episodes + EXTRA_ATTEMPTS
     jobs = [(task, difficulty, s, action_noise_rad) for s in range(seed, seed + max_attempts)]
     attempted = discarded = 0
     start = time.monotonic()
     interrupted = False
     ctx = mp.get_context("spawn")
-    pool = ctx.Pool(min(workers, episodes), initializer=_init_worker)
+    try:
+        pool = ctx.Pool(min(workers, episodes), initializer=_init_worker)
+    except BaseException:
+        writer.abort()
+        raise
     bar = tqdm(total=episodes, desc=f"{task} {difficulty}", unit="demo", disable=not progress, file=sys.stderr)
     try:
         for ep in pool.imap(_run, jobs):
@@ -106,7 +121,6 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
     except KeyboardInterrupt:
         interrupted = True
     except BaseException:
-        pool.terminate()
         writer.abort()
         raise
     finally:
@@ -120,7 +134,8 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
         if interrupted:
             raise KeyboardInterrupt
         raise HypergoalError(f"the {task} expert failed {discarded} of {attempted} episodes at {difficulty} and "
-                             f"only {stored} of {episodes} demos were stored; nothing was written.")
+                             f"only {stored} of {episodes} demos were stored, so nothing was written; watch the expert "
+                             f"with hypergoal-sim demo --task {task} --difficulty {difficulty} --seed {seed}.")
     samples = writer.total
     writer.close({"discarded": discarded, "attempted": attempted, "interrupted": interrupted,
                   "object_pos_names": json.dumps(list(TASKS[task].keypoint_names))})
@@ -138,12 +153,12 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         print("interrupted before any demo finished; nothing was written.", file=sys.stderr)
         return EXIT_INTERRUPTED
-    lines = [f"{summary['episodes']} {args.task} {args.difficulty} demos ({summary['samples']} frames) in "
-             f"{args.out}; {summary['discarded']} expert failures discarded; {summary['demos_per_min']} demos/min"]
+    lines = [(f"{summary['episodes']} {args.task} {args.difficulty} demos ({summary['samples']} frames) in "
+              f"{args.out}; {summary['discarded']} expert failures discarded; {summary['demos_per_min']} demos/min")]
     if summary["interrupted"]:
         lines.append("interrupted: the file holds the demos finished before Ctrl-C.")
     print_summary(lines, summary, args.json)
-    return EXIT_INTERRUPTED if summary["interrupted"] else 0
+    return EXIT_INTERRUPTED if summary["interrupted"] else EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:

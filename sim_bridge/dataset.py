@@ -1,8 +1,10 @@
 """Writes demos in the robomimic / MimicGen HDF5 layout (DESIGN §4), atomically.
 
-``data/demo_K/obs/<key>`` per frame, ``data/demo_K/actions`` (T, 8), attrs ``num_samples``; env metadata as JSON in
-``data.attrs["env_args"]``; ``mask/train`` and ``mask/valid`` list demo names. The file is written under a temporary
-name and renamed into place by :meth:`DemoWriter.close`, so a reader never sees a half-written file.
+``data/demo_K/obs/<key>`` per frame, ``data/demo_K/actions`` (T, 8), ``rewards`` (T,) (1 where the task is done),
+``dones`` (T,) (1 on the last frame), attrs ``num_samples``, ``seed``, ``target``; env metadata as JSON in
+``data.attrs["env_args"]``; ``mask/train`` and ``mask/valid`` list demo names (a ``VALID_FRACTION`` of them
+valid). The file is written under a temporary name and renamed into place by :meth:`DemoWriter.close`, so a reader
+never sees a half-written file.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from hypergoal.sim_bridge.episode import Episode
 
 IMAGE_KEY = "agentview_image"
 VALID_FRACTION = 0.1
+IMAGE_GZIP_LEVEL = 4
 
 
 class DemoWriter:
@@ -27,10 +30,10 @@ class DemoWriter:
 
     def __init__(self, path: Path | str, env_args: dict[str, Any], *, force: bool = False, split_seed: int = 0):
         self.path = Path(path)
-        if self.path.exists() and not force:
-            raise HypergoalError(f"{self.path} already exists; pass --force to overwrite it or choose another --out.")
         if self.path.is_dir():
             raise HypergoalError(f"{self.path} is a folder; --out must name an HDF5 file.")
+        if self.path.exists() and not force:
+            raise HypergoalError(f"{self.path} already exists; pass --force to overwrite it or choose another --out.")
         self.tmp_path = self.path.with_name(f".{self.path.name}.partial")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -54,7 +57,7 @@ class DemoWriter:
         grp.create_dataset("dones", data=(np.arange(ep.num_samples) == ep.num_samples - 1).astype(np.uint8))
         obs = grp.create_group("obs")
         obs.create_dataset(IMAGE_KEY, data=ep.images, chunks=(1, *ep.images.shape[1:]), compression="gzip",
-                           compression_opts=4)
+                           compression_opts=IMAGE_GZIP_LEVEL)
         for key in ("joint_pos", "gripper", "eef_pos", "object_pos", "grasp"):
             obs.create_dataset(key, data=getattr(ep, key))
         self.names.append(name)
@@ -63,12 +66,14 @@ class DemoWriter:
         return name
 
     def close(self, extra_attrs: dict[str, Any] | None = None) -> Path:
-        """Write the train/valid masks and totals, then move the file into place."""
+        """Write the train/valid masks, the total frame count and ``extra_attrs`` on ``data``, then move the file
+        into place; returns its path. The split is drawn from ``split_seed``."""
         rng = np.random.default_rng(self.split_seed)
         order = rng.permutation(len(self.names))
         n_valid = int(round(VALID_FRACTION * len(self.names))) if len(self.names) > 1 else 0
         valid = sorted((self.names[i] for i in order[:n_valid]), key=lambda n: int(n.split("_")[1]))
-        train = [n for n in self.names if n not in set(valid)]
+        valid_set = set(valid)
+        train = [n for n in self.names if n not in valid_set]
         mask = self.file.create_group("mask")
         mask.create_dataset("train", data=np.array(train, dtype="S"))
         mask.create_dataset("valid", data=np.array(valid, dtype="S"))

@@ -9,13 +9,19 @@ import numpy as np
 from hypergoal.sim_bridge.expert import Expert
 from hypergoal.sim_bridge.sim_arm import SimArm
 
+#: second seed component of the DART noise stream, so it is independent of the scene drawn from ``seed``
+NOISE_RNG_STREAM = 104729
+
 
 @dataclass
 class Episode:
     """Per-frame arrays of one demo (T frames). Action t is the expert's clean target given observation t.
 
-    images (T, H, W, 3) uint8; joint_pos (T, 7) [rad]; gripper (T, 1) opening; actions (T, 8) = 7 joint targets
-    [rad] + gripper opening command; eef_pos (T, 3) [m]; object_pos (T, 3K) [m]; grasp (T, 1); success (T,) bool.
+    images (T, H, W, 3) uint8 (shape (T, 0, 0, 3) when recorded without images); joint_pos (T, 7) [rad]; gripper
+    (T, 1) opening; actions (T, 8) = 7 joint targets [rad] + gripper opening command; eef_pos (T, 3) [m];
+    object_pos (T, 3K) [m], the task's K keypoints flattened; grasp (T, 1) in {0, 1}; success (T,) bool at
+    observation t, except the last, which is judged after the last action. ``target`` is the scene's goal
+    candidate (0 or 1); ``action_noise_rad`` the DART sigma the demo was run with.
     """
 
     task: str
@@ -34,10 +40,12 @@ class Episode:
 
     @property
     def succeeded(self) -> bool:
+        """Whether the state the last action left completes the task."""
         return bool(self.success[-1])
 
     @property
     def num_samples(self) -> int:
+        """T, the number of frames (and actions)."""
         return len(self.actions)
 
 
@@ -49,7 +57,7 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
     ``record_images=False`` skips rendering (the physics is identical) for success statistics."""
     obs = arm.reset(task, difficulty, seed, render=record_images)
     expert = Expert(arm, arm.task.plan(arm.model, arm.data, arm.scene))
-    noise_rng = np.random.default_rng([seed, 104729])
+    noise_rng = np.random.default_rng([seed, NOISE_RNG_STREAM])
     frames: dict[str, list] = {k: [] for k in ("images", "joint_pos", "gripper", "eef_pos", "object_pos", "grasp",
                                                "success", "actions")}
     for _ in range(arm.cfg.max_episode_steps):
@@ -65,10 +73,13 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
         frames["object_pos"].append(priv["object_pos"].ravel())
         frames["grasp"].append(priv["grasp"])
         frames["success"].append(arm.success())
+        joint_targets, gripper = action[:-1], float(action[-1])
         noisy = action_noise_rad > 0 and expert.noise_allowed
-        executed = action[:7] + (noise_rng.normal(0.0, action_noise_rad, 7) if noisy else 0.0)
-        arm.apply(executed, float(action[7]))
+        executed = joint_targets + (noise_rng.normal(0.0, action_noise_rad, len(joint_targets)) if noisy else 0.0)
+        arm.apply(executed, gripper)
         obs = arm.observe(render=record_images)
+    if not frames["actions"]:
+        raise RuntimeError(f"the {task} expert planned no action for seed {seed}; its plan must hold a segment.")
     frames["success"][-1] = arm.success()  # judged on the state the last action left
     arrays = {k: np.asarray(v) for k, v in frames.items()}
     return Episode(task=task, difficulty=difficulty, seed=seed, target=arm.scene.target,

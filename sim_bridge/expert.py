@@ -8,8 +8,9 @@ corners are rounded (the hand blends through waypoints and never stops at them: 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -19,17 +20,29 @@ from hypergoal.sim_bridge import constants as C
 
 #: orientation of the TCP pointing straight down at yaw 0 (fingers close along world y)
 DOWN = np.diag([1.0, -1.0, -1.0])
+#: per-iteration gain of the IK's null-space pull toward the home pose (keeps the redundant joint near home)
+NULLSPACE_GAIN = 0.1
+#: spacing of the resampled waypoint path [m]
+PATH_STEP_M = 0.002
+#: :class:`GoHome` moves along a minimum-jerk profile that takes the largest joint offset at this mean speed
+#: [rad/s], and lasts at least HOME_MIN_S [s]
+HOME_MEAN_SPEED_RAD_S = 0.8
+HOME_MIN_S = 1.0
 
 
 @dataclass(frozen=True)
 class Move:
-    """Move the TCP through ``points_m`` (each (3,) [m]) ending at ``yaw_rad``, holding ``gripper`` (opening 0..1)."""
+    """Move the TCP through ``points_m`` (each (3,) [m]) ending at ``yaw_rad``, holding ``gripper`` (opening 0..1).
+
+    ``speed_m_s`` None means the config's ``speed_m_s``. With ``relative`` the points are offsets from where the
+    hand is when the move starts (a relative move is never merged into the path of the moves before it).
+    """
 
     points_m: tuple[tuple[float, float, float], ...]
     yaw_rad: float
     gripper: float
     speed_m_s: float | None = None
-    relative: bool = False  # points are offsets from where the hand is when the move starts
+    relative: bool = False
 
 
 @dataclass(frozen=True)
@@ -55,7 +68,8 @@ class Replan:
 
 @dataclass(frozen=True)
 class Servo:
-    """Each tick, move the TCP toward ``target(arm)`` (3,) [m] at most ``speed_m_s``, until ``done(arm)``."""
+    """Each tick, move the TCP toward ``target(arm)`` (3,) [m] by at most ``speed_m_s`` [m/s], until ``done(arm)``
+    or for at most ``max_ticks`` control ticks."""
 
     target: Callable[[Any], np.ndarray]
     done: Callable[[Any], bool]
@@ -66,12 +80,17 @@ class Servo:
 
 
 def nearest_equivalent_yaw(yaw_rad: float, symmetry_rad: float, reference_rad: float = 0.0) -> float:
-    """The yaw equivalent to ``yaw_rad`` under a ``symmetry_rad`` rotation symmetry that is closest to the reference."""
+    """The yaw [rad] equivalent to ``yaw_rad`` under a ``symmetry_rad`` rotation symmetry that is closest to
+    ``reference_rad``."""
     return yaw_rad - symmetry_rad * round((yaw_rad - reference_rad) / symmetry_rad)
 
 
 class TcpIK:
-    """Damped-least-squares inverse kinematics of the TCP site on a private copy of the model's data."""
+    """Damped-least-squares inverse kinematics of the TCP site on a private ``MjData`` of the model.
+
+    Each solve runs a fixed number of iterations from the seed (no convergence test), with a null-space pull
+    toward ``home_rad`` (7,) [rad] and the result clipped to the model's joint ranges.
+    """
 
     def __init__(self, model: mujoco.MjModel, home_rad: np.ndarray, damping: float, iterations: int):
         self.model = model
@@ -94,7 +113,8 @@ class TcpIK:
         return self.data.site_xpos[self.site].copy(), self.data.site_xmat[self.site].reshape(3, 3).copy()
 
     def solve(self, q_seed_rad: np.ndarray, pos_m: np.ndarray, yaw_rad: float) -> np.ndarray:
-        """Joint positions (7,) [rad] that put the TCP at ``pos_m`` pointing down with ``yaw_rad``."""
+        """Joint positions (7,) [rad] that put the TCP at ``pos_m`` (3,) [m] pointing down with ``yaw_rad`` [rad],
+        starting from ``q_seed_rad`` (7,)."""
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         rot_des = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ DOWN
         quat_des, quat_cur, quat_err = np.zeros(4), np.zeros(4), np.zeros(4)
@@ -113,13 +133,13 @@ class TcpIK:
             jac = np.vstack([self._jacp[:, self.dofs], self._jacr[:, self.dofs]])
             jjt = jac @ jac.T + (self.damping ** 2) * np.eye(6)
             dq = jac.T @ np.linalg.solve(jjt, err)
-            null = np.eye(7) - np.linalg.pinv(jac) @ jac
-            dq += null @ (0.1 * (self.home - q))
+            null = np.eye(len(self.dofs)) - np.linalg.pinv(jac) @ jac
+            dq += null @ (NULLSPACE_GAIN * (self.home - q))
             q = np.clip(q + dq, self.lower, self.upper)
         return q
 
 
-def _smooth_path(points: np.ndarray, blend_radius_m: float, step_m: float = 0.002) -> np.ndarray:
+def _smooth_path(points: np.ndarray, blend_radius_m: float, step_m: float = PATH_STEP_M) -> np.ndarray:
     """Resample a polyline (n, 3) every ``step_m`` and round its corners over ``blend_radius_m``; ends stay fixed."""
     dense = [points[0]]
     for a, b in zip(points[:-1], points[1:]):
@@ -138,7 +158,8 @@ def _smooth_path(points: np.ndarray, blend_radius_m: float, step_m: float = 0.00
 
 
 def _trapezoid(length_m: float, speed: float, accel: float, dt: float) -> np.ndarray:
-    """Arc-length samples [m] every ``dt`` of a rest-to-rest move with bounded speed and acceleration."""
+    """Arc-length samples [m] every ``dt`` [s] of a rest-to-rest move of ``length_m`` with speed at most ``speed``
+    [m/s] and acceleration at most ``accel`` [m/s^2]; the last sample is ``length_m``."""
     if length_m < 1e-9:
         return np.zeros(1)
     t_acc = speed / accel
@@ -158,7 +179,8 @@ def pick(object_site: str, grasp_z_m: float, hover_z_m: float, tries: int,
          then: Callable[[Any, float], list]) -> list:
     """Descend onto the object where it is now (yaw snapped to its 90-degree symmetry), close the gripper and
     continue with ``then(arm, grasp_yaw)``; if the fingers do not hold it, open, lift and try again (``tries``
-    attempts in all)."""
+    attempts in all; after the last one the plan continues with ``then`` whether or not the object is held).
+    ``object_site`` marks the object's centre; ``grasp_z_m`` and ``hover_z_m`` are TCP heights [m]."""
 
     def approach(arm) -> list:
         x, y, _ = arm.data.site(object_site).xpos
@@ -236,6 +258,7 @@ class Expert:
         self._target_z = float(self.pos[2])
 
     def act(self) -> np.ndarray | None:
+        """The next action (8,): joint targets (7,) [rad] + gripper opening; None once the plan is done."""
         while not self.queue:
             if self._servo is not None:
                 action = self._servo_step()
@@ -274,7 +297,7 @@ class Expert:
         elif isinstance(seg, Servo):
             self._servo, self._servo_ticks = seg, 0
         else:
-            raise TypeError(f"unknown plan segment {seg!r}")
+            raise TypeError(f"unknown plan segment {seg!r}; a plan holds Move, Grip, GoHome, Replan and Servo.")
 
     def _move(self, chain: list[Move]) -> None:
         start = self.pos.copy()
@@ -309,11 +332,12 @@ class Expert:
     def _go_home(self) -> None:
         home_z = float(self.ik.forward(self.home)[0][2])
         delta = self.home - self.q
-        n = int(math.ceil(max(1.0, float(np.max(np.abs(delta))) / 0.8) / self.dt))
+        duration_s = max(HOME_MIN_S, float(np.max(np.abs(delta))) / HOME_MEAN_SPEED_RAD_S)
+        n = int(math.ceil(duration_s / self.dt))
         for k in range(1, n + 1):
             u = k / n
-            self.queue.append((np.append(self.q + delta * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5), self.gripper),
-                               False, home_z))
+            minimum_jerk = 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5
+            self.queue.append((np.append(self.q + delta * minimum_jerk, self.gripper), False, home_z))
         settle = int(round(self.cfg.settle_s / self.dt))
         self.queue.extend((np.append(self.home, self.gripper), True, home_z) for _ in range(settle))
         self.q = self.home.copy()

@@ -1,12 +1,12 @@
 """Builds the tabletop model in code: the Panda from gymnasium-robotics, a table, light, camera, task objects.
 
-The Panda MJCF is loaded from the installed package (never copied). Its visual meshes are replaced by the
-low-poly collision meshes, so rendering 128x128 frames on a CPU stays fast.
+The Panda MJCF is loaded from the installed package (never copied). By default its visual meshes are replaced by
+the low-poly collision meshes, so rendering 128x128 frames on a CPU stays fast.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -23,7 +23,8 @@ _ROBOT_XML = """
 """
 
 
-def _load_robot_spec(low_poly: bool = True) -> mujoco.MjSpec:
+def _load_robot_spec(low_poly: bool) -> mujoco.MjSpec:
+    """The Panda from the installed package, gravity-compensated, with the ``tcp`` site added to link7."""
     folder = C.franka_assets_dir()
     spec = mujoco.MjSpec.from_string(_ROBOT_XML.format(d=folder))
     # assets.xml sets meshdir relative to its own parent; point each mesh at its file instead.
@@ -41,13 +42,16 @@ def _load_robot_spec(low_poly: bool = True) -> mujoco.MjSpec:
     for body in spec.bodies:
         if body.name.startswith(C.ROBOT_BODY_PREFIX):
             body.gravcomp = 1.0
-    half_turn = -np.pi / 8  # same frame as the model's end_effector site: fingers close along its y axis
-    spec.body("panda0_link7").add_site(name=C.TCP_SITE, pos=[0, 0, C.TCP_OFFSET_M], size=[0.005, 0, 0],
-                                       quat=[np.cos(half_turn), 0, 0, np.sin(half_turn)], group=4)
+    # Turned -45 degrees about link7's z (quaternion half-angle -pi/8): the same frame as the model's end_effector
+    # site, so the fingers close along the TCP's y axis.
+    half_angle = -np.pi / 8
+    spec.body(C.TCP_BODY).add_site(name=C.TCP_SITE, pos=[0, 0, C.TCP_OFFSET_M], size=[0.005, 0, 0],
+                                   quat=[np.cos(half_angle), 0, 0, np.sin(half_angle)], group=4)
     return spec
 
 
 def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
+    """Physics options, rendering quality, floor, table, lights and the front camera."""
     spec.option.timestep = cfg.sim_dt_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.quality.shadowsize = cfg.shadow_size_px
@@ -57,11 +61,13 @@ def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     world = spec.worldbody
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], pos=[0, 0, -0.02],
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1],
+                   pos=[0, 0, -2 * C.TABLE_HALF_THICKNESS_M],  # under the table, visual only
                    rgba=[0.25, 0.27, 0.3, 1], contype=0, conaffinity=0)
     cx, cy = C.TABLE_CENTER_M
     hx, hy = C.TABLE_HALF_SIZE_M
-    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, 0.01], pos=[cx, cy, -0.01],
+    ht = C.TABLE_HALF_THICKNESS_M
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, ht], pos=[cx, cy, -ht],
                    rgba=[0.62, 0.52, 0.4, 1], friction=[C.TABLE_FRICTION, 0.005, 0.0001])
     world.add_light(name="key", pos=[0.9, -0.6, 1.8], dir=[-0.3, 0.35, -1], castshadow=True,
                     diffuse=[0.6, 0.6, 0.6], specular=[0.1, 0.1, 0.1])
@@ -73,7 +79,8 @@ def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
 
 
 def lookat_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) of a MuJoCo camera at ``eye`` looking at ``target`` with world z up."""
+    """Quaternion (w, x, y, z), shape (4,), of a MuJoCo camera at ``eye`` (3,) [m] looking at ``target`` (3,) [m]
+    with world z up."""
     forward = target - eye
     forward /= np.linalg.norm(forward)
     right = np.cross(forward, [0.0, 0.0, 1.0])

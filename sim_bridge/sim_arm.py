@@ -13,7 +13,10 @@ from hypergoal.sim_bridge import constants as C
 from hypergoal.sim_bridge.scene import build_model
 from hypergoal.sim_bridge.tasks import Scene, Task, check_difficulty, get_task
 
+#: physics time the scene settles at reset (objects come to rest, the arm reaches home) before the first frame
 RESET_SETTLE_S = 0.3
+#: second seed component of the camera perturbation stream, so it is independent of the scene drawn from ``seed``
+CAMERA_RNG_STREAM = 7919
 
 
 @dataclass(frozen=True)
@@ -31,18 +34,15 @@ class Observation:
 class CameraPerturbation:
     """Optional camera degradations for robustness evaluation (all off by default).
 
-    ``pixel_noise_std``: Gaussian noise on pixel values [0-255 units]; ``brightness``: each episode's image gain is
-    drawn from [1 - b, 1 + b]; ``pose_jitter_m`` / ``pose_jitter_rad``: per-episode camera offset bounds.
+    ``pixel_noise_std``: Gaussian noise on pixel values [0-255 units], drawn anew each frame; ``brightness``: each
+    episode's image gain is drawn from [1 - b, 1 + b]; ``pose_jitter_m`` [m] / ``pose_jitter_rad`` [rad]: bounds of
+    the per-episode camera offset (uniform per axis) and rotation (uniform per axis-angle component).
     """
 
     pixel_noise_std: float = 0.0
     brightness: float = 0.0
     pose_jitter_m: float = 0.0
     pose_jitter_rad: float = 0.0
-
-    @property
-    def active(self) -> bool:
-        return any(v > 0 for v in (self.pixel_noise_std, self.brightness, self.pose_jitter_m, self.pose_jitter_rad))
 
 
 class SimArm:
@@ -57,7 +57,9 @@ class SimArm:
         self.cfg = sim_config or load_sim_config()
         self.robot = robot or load_robot("panda")
         self.perturbation = camera_perturbation or CameraPerturbation()
-        self._models: dict[str, tuple[mujoco.MjModel, mujoco.MjData, mujoco.Renderer]] = {}
+        # per task: model, data, renderer and the camera poses (cam_pos, cam_quat) as compiled, before any jitter
+        self._models: dict[str, tuple[mujoco.MjModel, mujoco.MjData, mujoco.Renderer,
+                                      tuple[np.ndarray, np.ndarray]]] = {}
         self.task: Task | None = None
         self.scene: Scene | None = None
         self._camera_rng = np.random.default_rng(0)
@@ -65,23 +67,25 @@ class SimArm:
 
     # -- scene -------------------------------------------------------------------------------------------------
     def reset(self, task: str, difficulty: str, seed: int, *, render: bool = True) -> Observation:
-        """Put the arm home and the objects where ``seed`` says; returns the first observation."""
+        """Put the arm home, open the gripper and the objects where ``seed`` says; returns the first observation.
+
+        The model of ``task`` is built on its first reset and reused after; ``render=False`` skips the image.
+        """
         check_difficulty(difficulty)
         self.task = get_task(task)
         if task not in self._models:
             model = build_model(self.cfg, self.task.add_objects)
             data = mujoco.MjData(model)
             renderer = mujoco.Renderer(model, self.cfg.camera.height_px, self.cfg.camera.width_px)
-            self._models[task] = (model, data, renderer)
-            self._camera_home = (model.cam_pos.copy(), model.cam_quat.copy())
-        self.model, self.data, self._renderer = self._models[task]
+            self._models[task] = (model, data, renderer, (model.cam_pos.copy(), model.cam_quat.copy()))
+        self.model, self.data, self._renderer, self._camera_home = self._models[task]
         self._arm_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.ARM_JOINTS])
         self._finger_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.FINGER_JOINTS])
-        self._arm_act = np.array([self.model.actuator(f"panda0_joint{i}").id for i in range(1, 8)])
+        self._arm_act = np.array([self.model.actuator(a).id for a in C.ARM_ACTUATORS])
         self._finger_act = np.array([self.model.actuator(a).id for a in C.FINGER_ACTUATORS])
         self._tcp = self.model.site(C.TCP_SITE).id
         self._finger_bodies = {self.model.body(b).id for b in C.FINGER_BODIES}
-        self._grasp_geoms = {self.model.geom(g).id for g in getattr(self.task, "grasp_geoms", ())}
+        self._grasp_geoms = {self.model.geom(g).id for g in self.task.grasp_geoms}
 
         self.scene = self.task.make_scene(difficulty, seed)
         mujoco.mj_resetData(self.model, self.data)
@@ -97,8 +101,9 @@ class SimArm:
         return self.observe(render=render)
 
     def _set_camera(self, seed: int) -> None:
+        """Draw this episode's camera pose offset and image gain (no change with the default perturbation)."""
         p = self.perturbation
-        self._camera_rng = np.random.default_rng([seed, 7919])
+        self._camera_rng = np.random.default_rng([seed, CAMERA_RNG_STREAM])
         cam = self.model.camera(self.cfg.camera.name).id
         pos0, quat0 = self._camera_home
         self.model.cam_pos[cam] = pos0[cam] + self._camera_rng.uniform(-p.pose_jitter_m, p.pose_jitter_m, 3)
@@ -119,13 +124,15 @@ class SimArm:
     def apply(self, joint_targets_rad: np.ndarray, gripper: float) -> tuple[np.ndarray, float]:
         """Command joint targets (7,) [rad] and gripper opening [0, 1], then advance one control period.
 
-        Targets are clipped to the actuator ranges; a non-finite command is ignored (the arm holds its previous
-        targets). Returns the (joint targets, gripper) actually applied.
+        Targets are clipped to the actuator ranges and the opening to [0, 1]; a command with any non-finite value
+        is ignored (the arm holds its previous targets). Returns the (joint targets (7,) [rad], gripper opening)
+        actually applied.
         """
         self._require_reset()
         targets = np.asarray(joint_targets_rad, dtype=float)
-        if targets.shape != (7,):
-            raise ValueError(f"joint_targets_rad must have shape (7,), got {targets.shape}.")
+        if targets.shape != self._arm_act.shape:
+            raise ValueError(f"joint_targets_rad must have shape {self._arm_act.shape}, got {targets.shape}; "
+                             f"pass one target per arm joint.")
         if np.all(np.isfinite(targets)) and np.isfinite(gripper):
             lo, hi = self.model.actuator_ctrlrange[self._arm_act].T
             self._set_ctrl(np.clip(targets, lo, hi), float(np.clip(gripper, 0.0, 1.0)))
@@ -135,10 +142,12 @@ class SimArm:
 
     def joint_pos_rad(self) -> np.ndarray:
         """Measured arm joint positions, shape (7,) [rad]."""
+        self._require_reset()
         return self.data.qpos[self._arm_qadr].copy()
 
     def gripper_opening(self) -> float:
-        """Measured gripper opening as a fraction of the full 8 cm."""
+        """Measured gripper opening as a fraction in [0, 1] of the full 8 cm (1 = open)."""
+        self._require_reset()
         return float(np.sum(self.data.qpos[self._finger_qadr]) / (2 * C.FINGER_TRAVEL_M))
 
     def observe(self, *, render: bool = True) -> Observation:
@@ -149,10 +158,11 @@ class SimArm:
 
     def render(self) -> np.ndarray:
         """The front camera frame, (H, W, 3) uint8, with any configured perturbation."""
+        self._require_reset()
         self._renderer.update_scene(self.data, self.cfg.camera.name)
         image = self._renderer.render()
         p = self.perturbation
-        if p.active and (p.pixel_noise_std > 0 or p.brightness > 0):
+        if p.pixel_noise_std > 0 or p.brightness > 0:
             noisy = image.astype(np.float32) * self._gain
             if p.pixel_noise_std > 0:
                 noisy += self._camera_rng.normal(0.0, p.pixel_noise_std, image.shape)
@@ -161,15 +171,18 @@ class SimArm:
 
     # -- privileged state ----------------------------------------------------------------------------------------
     def success(self) -> bool:
-        """The task's success signal from simulator state."""
+        """Whether the scene's goal is reached, from simulator state."""
         self._require_reset()
         return self.task.success(self.model, self.data, self.scene)
 
     def tcp_pos_m(self) -> np.ndarray:
+        """World position of the TCP site (between the finger pads), shape (3,) [m]."""
+        self._require_reset()
         return self.data.site_xpos[self._tcp].copy()
 
     def grasped(self) -> bool:
-        """True when both fingers touch one of the task's graspable geoms."""
+        """True when both fingers touch one of the task's ``grasp_geoms``."""
+        self._require_reset()
         touching: set[int] = set()
         for con in self.data.contact[: self.data.ncon]:
             for finger_geom, other in ((con.geom1, con.geom2), (con.geom2, con.geom1)):
@@ -178,8 +191,9 @@ class SimArm:
         return len(touching) == 2
 
     def privileged(self) -> dict[str, np.ndarray]:
-        """Simulator state for auxiliary supervision: ``eef_pos`` (3,) [m], ``object_pos`` (K, 3) [m],
-        ``grasp`` (1,) in {0, 1}."""
+        """Simulator state for auxiliary supervision: ``eef_pos`` (3,) [m] (the TCP), ``object_pos`` (K, 3) [m]
+        (the task's ``keypoint_names``), ``grasp`` (1,) in {0, 1}."""
+        self._require_reset()
         return {"eef_pos": self.tcp_pos_m(), "object_pos": self.task.keypoints(self.model, self.data),
                 "grasp": np.array([float(self.grasped())])}
 
@@ -188,11 +202,12 @@ class SimArm:
             raise RuntimeError("SimArm.reset(task, difficulty, seed) must be called before using the arm.")
 
     def close(self) -> None:
-        for _, _, renderer in self._models.values():
+        """Free the renderers and the built models; a later :meth:`reset` builds them again."""
+        for _, _, renderer, _ in self._models.values():
             renderer.close()
         self._models.clear()
 
-    def __enter__(self) -> "SimArm":
+    def __enter__(self) -> SimArm:
         return self
 
     def __exit__(self, *exc) -> None:

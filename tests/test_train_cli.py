@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 import torch
 
@@ -162,3 +161,17 @@ def test_checkpoint_that_would_run_code_is_refused(tmp_path):
     with pytest.raises(CheckpointError, match="not a hypergoal checkpoint"):
         load_checkpoint(tmp_path / "other.pt")
     assert pickle  # pickle is what torch.load(weights_only=True) refuses to run
+
+
+def test_variants_can_share_one_pretrained_encoder(tmp_path, demos, config):
+    source = tmp_path / "full.pt"
+    assert train("--data", demos, "--out", source, "--config", config, "--epochs", "1").returncode == 0
+    out = tmp_path / "gcbc.pt"
+    proc = train("--data", demos, "--out", out, "--config", config, "--variant", "gcbc", "--epochs", "2",
+                 "--encoder-from", source)
+    assert proc.returncode == 0, proc.stderr
+    a, b = load_checkpoint(source), load_checkpoint(out)
+    enc = [k for k in a["state_dict"] if k.startswith("encoder.")]
+    assert enc and all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in enc)
+    stages = [(h["stage"], "adopted_from" in h) for h in b["history"]]
+    assert stages == [("pretrain", True), ("policy", False), ("policy", False)]

@@ -21,6 +21,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, help="cap on optimiser steps per stage (quick runs)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true", help="continue the run saved at --out")
+    p.add_argument("--encoder-from", type=Path, help="skip encoder pretraining: take the encoder of this checkpoint")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out without --resume")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
@@ -37,7 +38,8 @@ def _main(argv: list[str] | None) -> int:
     from hypergoal.training.trainer import Trainer
 
     cfg = load_train_config(args.config).with_overrides(variant=args.variant, policy_epochs=args.epochs)
-    trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps)
+    trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps,
+                      encoder_from=args.encoder_from)
     summary = trainer.run()
     valid = summary["valid"]
     line = (f"{summary['variant']} model -> {args.out} after {summary['steps']} steps in {summary['seconds']:.0f} s"

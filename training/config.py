@@ -45,10 +45,13 @@ class LossConfig:
     lambda_dist: float = 1.0
     dist_margin: float = 0.0
     lambda_privileged: float = 1.0
+    shaping_fraction: float = 0.25  # share of each pretraining batch that also encodes next and goal frames
 
     def __post_init__(self) -> None:
         if min(self.lambda_pred, self.lambda_dist, self.dist_margin, self.lambda_privileged) < 0:
             raise ConfigError("loss weights and the distance margin must be >= 0.")
+        if not 0 < self.shaping_fraction <= 1:
+            raise ConfigError("losses.shaping_fraction must be in (0, 1].")
 
 
 @dataclass(frozen=True)

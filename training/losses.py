@@ -22,6 +22,11 @@ def distance_hinge_loss(z_t: torch.Tensor, z_next: torch.Tensor, z_goal: torch.T
     return F.relu(margin + (z_next - z_goal).norm(dim=-1) - (z_t - z_goal).norm(dim=-1)).mean()
 
 
-def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
-    """MSE of the privileged-state regression, each dimension divided by its dataset std ``scale``."""
-    return ((predicted - target) / scale).pow(2).mean()
+def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, mean: torch.Tensor, scale: torch.Tensor
+                    ) -> torch.Tensor:
+    """MSE of the privileged-state regression in standardised units: the head predicts (target - mean) / scale.
+
+    Standardising matters: raw targets far from zero (a plate at x = 0.46 m with a 1 cm scale) make the first
+    steps fit constants with huge gradients, and the encoder then stalls at predicting the mean.
+    """
+    return (predicted - (target - mean) / scale).pow(2).mean()

@@ -21,13 +21,15 @@ STAGES = ("pretrain", "policy", "finetune")
 
 
 class Objective(nn.Module):
-    def __init__(self, policy: GoalPolicy, cfg: LossConfig, privileged_scale: torch.Tensor | None, pad_px: int):
+    def __init__(self, policy: GoalPolicy, cfg: LossConfig, privileged_stats: tuple[torch.Tensor, torch.Tensor] | None,
+                 pad_px: int):
         super().__init__()
         self.policy = policy
         self.cfg = cfg
         self.pad_px = pad_px
-        self.register_buffer("privileged_scale", privileged_scale if privileged_scale is not None
-                             else torch.ones(0), persistent=False)
+        mean, scale = privileged_stats if privileged_stats is not None else (torch.zeros(0), torch.ones(0))
+        self.register_buffer("privileged_mean", mean, persistent=False)
+        self.register_buffer("privileged_scale", scale, persistent=False)
 
     def _encode(self, images: torch.Tensor) -> torch.Tensor:
         x = to_float_image(images)
@@ -38,23 +40,29 @@ class Objective(nn.Module):
     def forward(self, batch: dict[str, torch.Tensor], stage: str) -> dict[str, torch.Tensor]:
         """Loss terms and ``total`` (the one to minimise) for ``stage``; batch tensors as built by the trainer."""
         p = self.policy
+        n_shape = len(batch["actions"])
         if stage == "policy":
             z = {k: batch[f"z_{k}"] for k in ("prev", "cur", "next", "goal")}
+        elif stage == "pretrain" and "privileged" in batch:
+            # Every sample's current frame feeds the privileged regression; the shaping losses use the next and
+            # goal frames of the first ``shaping_fraction`` of the batch only, which keeps encoder steps cheap.
+            n_shape = max(1, int(round(self.cfg.shaping_fraction * n_shape)))
+            images = [batch["image_cur"], batch["image_next"][:n_shape], batch["image_goal"][:n_shape]]
+            cur, nxt, goal = self._encode(torch.cat(images)).split([len(i) for i in images])
+            z = {"cur": cur, "next": nxt, "goal": goal}
         else:
-            names = ("cur", "next", "goal") if stage == "pretrain" and "privileged" in batch else \
-                ("prev", "cur", "next", "goal")
-            stacked = self._encode(torch.cat([batch[f"image_{k}"] for k in names]))
-            z = dict(zip(names, stacked.chunk(len(names))))
+            names = ("prev", "cur", "next", "goal")
+            z = dict(zip(names, self._encode(torch.cat([batch[f"image_{k}"] for k in names])).chunk(4)))
         out: dict[str, torch.Tensor] = {}
-        first_action = batch["actions"][:, 0]
-        out["pred"] = losses.prediction_loss(p.predict_next(z["cur"], first_action), z["next"])
-        out["dist"] = losses.distance_hinge_loss(z["cur"], z["next"], z["goal"], self.cfg.dist_margin)
+        z_cur = z["cur"][:n_shape]
+        out["pred"] = losses.prediction_loss(p.predict_next(z_cur, batch["actions"][:n_shape, 0]), z["next"])
+        out["dist"] = losses.distance_hinge_loss(z_cur, z["next"], z["goal"], self.cfg.dist_margin)
         total = self.cfg.lambda_pred * out["pred"]
         if stage != "policy":
             total = total + self.cfg.lambda_dist * out["dist"]
         if stage == "pretrain" and "privileged" in batch and p.privileged_head is not None:
             out["privileged"] = losses.privileged_loss(p.privileged_head(z["cur"]), batch["privileged"],
-                                                       self.privileged_scale)
+                                                       self.privileged_mean, self.privileged_scale)
             total = total + self.cfg.lambda_privileged * out["privileged"]
         if "prev" in z:
             actions = p.act(z["prev"], z["cur"], z["goal"], batch["proprio_prev"], batch["proprio_cur"])

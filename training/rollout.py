@@ -81,8 +81,8 @@ def rollout(agent: TorchAgent, arm: SimArm, task: str, difficulty: str, seed: in
     goal = run_expert_episode(arm, task, difficulty, seed)
     agent.reset(goal.images[-1])
     obs = arm.reset(task, difficulty, seed)
-    distances, held = [], 0
-    for step in range(max_steps):
+    distances, held, steps = [], 0, 0
+    for steps in range(1, max_steps + 1):
         joints, gripper, distance = agent.act(obs)
         distances.append(distance)
         arm.apply(joints, gripper)
@@ -90,7 +90,7 @@ def rollout(agent: TorchAgent, arm: SimArm, task: str, difficulty: str, seed: in
         held = held + 1 if arm.success() else 0
         if held >= SUCCESS_HOLD_TICKS:
             break
-    return {"seed": seed, "success": arm.success(), "steps": step + 1, "target": arm.scene.target,
+    return {"seed": seed, "success": arm.success(), "steps": steps, "target": arm.scene.target,
             "final_distance": distances[-1]}
 
 

@@ -48,7 +48,7 @@ def build_policy(cfg: TrainConfig, store_dims: dict[str, int]) -> GoalPolicy:
 
 class Trainer:
     def __init__(self, cfg: TrainConfig, data_paths: list[Path], out: Path, *, seed: int = 0, resume: bool = False,
-                 max_steps: int | None = None, progress_bar: bool = True):
+                 max_steps: int | None = None, progress_bar: bool = True, encoder_from: Path | None = None):
         self.cfg, self.out, self.seed, self.max_steps = cfg, out, seed, max_steps
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
@@ -62,16 +62,34 @@ class Trainer:
         self.dims = {"proprio_dim": self.store.proprio_dim, "action_dim": self.store.action_dim,
                      "privileged_dim": self.store.privileged_dim, "image_size_px": cfg.data.image_size_px}
         self.policy = build_policy(cfg, self.dims)
-        scale = None
+        self.privileged_stats = None
         if self.store.privileged is not None:
             train = self.store.privileged[self.store.split_frames("train")]
-            scale = torch.from_numpy(np.maximum(train.std(0), PRIVILEGED_SCALE_FLOOR).astype(np.float32))
-        self.objective = Objective(self.policy, cfg.losses, scale, cfg.augment_pad_px)
+            self.privileged_stats = (torch.from_numpy(train.mean(0).astype(np.float32)), torch.from_numpy(
+                np.maximum(train.std(0), PRIVILEGED_SCALE_FLOOR).astype(np.float32)))
+        self.objective = Objective(self.policy, cfg.losses, self.privileged_stats, cfg.augment_pad_px)
         self.progress = Progress()
         self._resume_state: dict[str, Any] | None = None
         self.progress_bar = progress_bar and self.rank == 0
         if resume and out.exists():
             self._load(out)
+        elif encoder_from is not None:
+            self._adopt_encoder(encoder_from)
+
+    def _adopt_encoder(self, path: Path) -> None:
+        """Start from another run's pretrained encoder (stage a done), e.g. to compare variants on one encoder."""
+        ckpt = load_checkpoint(path)
+        if ckpt["progress"]["stage"] < 1:
+            raise DataError(f"--encoder-from: {path} has not finished encoder pretraining; let it run further.")
+        prefixes = ("encoder.", "privileged_head.")
+        weights = {k: v for k, v in ckpt["state_dict"].items() if k.startswith(prefixes)}
+        own = self.policy.state_dict()
+        if any(k not in own or own[k].shape != v.shape for k, v in weights.items()):
+            raise DataError(f"--encoder-from: the encoder in {path} has other sizes than this config's; use the "
+                            f"same encoder settings (latent_dim, encoder_channels, encoder_keypoints).")
+        self.policy.load_state_dict({**own, **weights})
+        self.progress = Progress(stage=1, history=[{**h, "adopted_from": str(path)} for h in ckpt["history"]
+                                                   if h["stage"] == "pretrain"])
 
     # -- checkpoints -----------------------------------------------------------------------------------------------
     def _load(self, path: Path) -> None:
@@ -222,6 +240,11 @@ class Trainer:
             err = self.stats.denormalize_actions(pred[:, 0].numpy()) - \
                 self.stats.denormalize_actions(batch["actions"][:, 0])
             terms["joint_rmse_rad_sq"] = torch.tensor(float((err[:, :7] ** 2).mean()))
+            if "privileged" in batch and self.policy.privileged_head is not None:
+                # mean absolute error of the regressed simulator state, in its own units (metres for positions)
+                mean, scale = self.privileged_stats
+                guess = (self.policy.privileged_head(z["cur"]) * scale + mean).numpy()
+                terms["privileged_mae"] = torch.tensor(float(np.abs(guess - batch["privileged"]).mean()))
             n = len(batch["idx_cur"])
             for k, v in terms.items():
                 sums[k] = sums.get(k, 0.0) + float(v) * n

@@ -17,10 +17,11 @@ losses:
   lambda_dist: 1.0
   dist_margin: 0.0
   lambda_privileged: 1.0
+  shaping_fraction: 0.25  # in pretraining, L_pred and L_dist use a quarter of each batch (3x cheaper steps)
 stages:
-  pretrain_epochs: 8      # (a) encoder: privileged-state regression + shaping losses, random-shift augmentation
+  pretrain_epochs: 20     # (a) encoder: privileged-state regression + shaping losses
   policy_epochs: 60       # (b) encoder frozen, latents cached: hypernetwork + policy + dynamics
   finetune_epochs: 0      # (c) optional end-to-end fine-tuning; keep only if closed-loop success says so
-augment_pad_px: 4
+augment_pad_px: 0        # random-shift augmentation [px]; the camera is fixed and absolute positions must stay readable
 threads: 2
 val_batches: 8

@@ -11,9 +11,11 @@ import mujoco
 import numpy as np
 
 from hypergoal.config import config_path, load_yaml, require_finite
-from hypergoal.errors import UsageError
+from hypergoal.errors import ConfigError, UsageError
 
 DIFFICULTIES = ("d0", "d1", "d2")
+#: layouts drawn before :func:`sample_layout` gives up on keeping the objects apart
+MAX_LAYOUT_DRAWS = 1000
 
 
 @dataclass(frozen=True)
@@ -29,23 +31,27 @@ class Difficulty:
 
 def load_difficulty(name: str) -> Difficulty:
     """Load difficulty ``name`` (d0, d1 or d2) from ``config/tasks.yaml``."""
-    raw = load_yaml(config_path("tasks.yaml"))
-    levels = raw["difficulties"]
-    if name not in levels:
-        raise UsageError(f"unknown difficulty {name!r}; difficulties are: {', '.join(sorted(levels))}.")
-    level = levels[name]
-    return Difficulty(
-        name=name,
-        position_jitter_m=require_finite("position_jitter_m", level["position_jitter_m"])[0],
-        yaw_jitter_rad=require_finite("yaw_jitter_rad", level["yaw_jitter_rad"])[0],
-        mirror_layout=bool(level["mirror_layout"]),
-        min_separation_m=require_finite("min_separation_m", raw["min_separation_m"], positive=True)[0],
-    )
+    path = config_path("tasks.yaml")
+    raw = load_yaml(path)
+    try:
+        levels = raw["difficulties"]
+        if name not in levels:
+            raise UsageError(f"unknown difficulty {name!r}; difficulties are: {', '.join(sorted(levels))}.")
+        level = levels[name]
+        return Difficulty(
+            name=name,
+            position_jitter_m=require_finite(f"{name}.position_jitter_m", level["position_jitter_m"])[0],
+            yaw_jitter_rad=require_finite(f"{name}.yaw_jitter_rad", level["yaw_jitter_rad"])[0],
+            mirror_layout=bool(level["mirror_layout"]),
+            min_separation_m=require_finite("min_separation_m", raw["min_separation_m"], positive=True)[0],
+        )
+    except KeyError as err:
+        raise ConfigError(f"config file {path} lacks the key {err}; see the shipped config/tasks.yaml.") from err
 
 
 @dataclass(frozen=True)
 class Scene:
-    """One sampled scene. ``target`` (0 or 1) says which of the two candidates the goal uses.
+    """One sampled scene. ``target`` (0 or 1) says which of the two goal candidates the expert completes.
 
     ``poses`` maps an object name to (x [m], y [m], yaw [rad]) on the table.
     """
@@ -57,6 +63,7 @@ class Scene:
     poses: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
+        """The scene as JSON-ready values (``goal.json``)."""
         return {"task": self.task, "difficulty": self.difficulty, "seed": self.seed, "target": self.target,
                 "poses": {k: list(v) for k, v in self.poses.items()}}
 
@@ -72,7 +79,7 @@ def sample_layout(rng: np.random.Generator, nominal: dict[str, tuple[float, floa
         for a, b in mirror_pairs:
             if rng.random() < 0.5:
                 base[a], base[b] = base[b], base[a]
-    for _ in range(1000):
+    for _ in range(MAX_LAYOUT_DRAWS):
         poses = {}
         for name, (x, y) in base.items():
             dx, dy = rng.uniform(-level.position_jitter_m, level.position_jitter_m, size=2)
@@ -82,7 +89,8 @@ def sample_layout(rng: np.random.Generator, nominal: dict[str, tuple[float, floa
         gaps = np.linalg.norm(points[:, None] - points[None], axis=-1) + np.eye(len(points)) * 1e9
         if gaps.min() >= level.min_separation_m:
             return poses
-    raise RuntimeError("could not place the objects apart; lower min_separation_m in config/tasks.yaml.")
+    raise ConfigError(f"could not place the objects {level.min_separation_m} m apart in {MAX_LAYOUT_DRAWS} draws at "
+                      f"{level.name}; lower min_separation_m in config/tasks.yaml.")
 
 
 def yaw_quat(yaw_rad: float) -> np.ndarray:
@@ -110,8 +118,10 @@ class Task(ABC):
     """A tabletop task with two goal candidates. Subclasses are registered by ``name``."""
 
     name: str = ""
-    #: names of the privileged keypoints returned by :meth:`keypoints`, in order
+    #: names of the sites returned by :meth:`keypoints`, in order
     keypoint_names: tuple[str, ...] = ()
+    #: geoms the fingers can hold (``SimArm.grasped`` reports both fingers touching one of them)
+    grasp_geoms: tuple[str, ...] = ()
 
     @abstractmethod
     def add_objects(self, spec: mujoco.MjSpec) -> None:
@@ -134,7 +144,7 @@ class Task(ABC):
         """The scripted expert's segments (``sim_bridge.expert``) for this scene, from its initial state."""
 
     def keypoints(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        """World positions of ``keypoint_names`` (bodies or sites), shape (n_keypoints, 3) [m]."""
+        """World positions of the ``keypoint_names`` sites, shape (n_keypoints, 3) [m]."""
         out = np.empty((len(self.keypoint_names), 3))
         for i, name in enumerate(self.keypoint_names):
             out[i] = data.site(name).xpos
@@ -153,4 +163,5 @@ class Task(ABC):
 
 
 def _task_code(name: str) -> int:
+    """A stable per-task seed component (Python's ``hash`` of a string changes from run to run)."""
     return sum((i + 1) * ord(c) for i, c in enumerate(name))

@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 
+from hypergoal.sim_bridge import constants as C
 from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw
 from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_static_pose
@@ -15,7 +16,9 @@ DEPTH_M, WIDTH_M, HEIGHT_M, WALL_M = 0.20, 0.40, 0.09, 0.008
 DRAWER_Z_M = 0.045          # drawer and handle centre height above the table
 HANDLE_STANDOFF_M = 0.05    # handle axis in front of the drawer face
 HANDLE_RADIUS_M = 0.008
-PULL_M = 0.145              # of the drawer's 0.16 m travel
+CABINET_X_M = 0.66         # nominal distance of the cabinet centre from the robot base
+DRAWER_TRAVEL_M = 0.16
+PULL_M = 0.145              # of the drawer's DRAWER_TRAVEL_M
 OPEN_M, CLOSED_M = 0.08, 0.03
 HOVER_ABOVE_M = 0.12
 APPROACH_OPENING = 0.6      # partly open, so the fingers straddle the handle and miss the drawer face
@@ -28,7 +31,7 @@ HOUSING_RGBA = [0.55, 0.4, 0.3, 1.0]
 
 
 def _add_cabinet(spec: mujoco.MjSpec) -> None:
-    cab = spec.worldbody.add_body(name="cabinet", pos=[0.66, 0.0, 0.0])
+    cab = spec.worldbody.add_body(name="cabinet", pos=[CABINET_X_M, 0.0, 0.0])
     box = mujoco.mjtGeom.mjGEOM_BOX
     # Housing collides with the arm (conaffinity 1) but not with the drawers (contype 2).
     walls = {
@@ -45,11 +48,12 @@ def _add_cabinet(spec: mujoco.MjSpec) -> None:
     for name, side, rgba in (("drawer_a", -1, objects.BLUE), ("drawer_b", 1, objects.YELLOW)):
         drawer = cab.add_body(name=name, pos=[0, side * WIDTH_M / 4, DRAWER_Z_M])
         drawer.add_joint(name=f"{name}_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[-1, 0, 0],
-                         range=[0, 0.16], damping=3.0, frictionloss=0.3, armature=0.05)
+                         range=[0, DRAWER_TRAVEL_M], damping=3.0, frictionloss=0.3, armature=0.05)
         face_x = -DEPTH_M / 2
         drawer.add_geom(name=f"{name}_face", type=box, pos=[face_x, 0, 0], size=[0.006, inner_half_w, 0.034],
                         rgba=rgba, contype=2, conaffinity=1, mass=0.3)
-        drawer.add_geom(name=f"{name}_tray", type=box, pos=[0, 0, -0.03], size=[DEPTH_M / 2 - 0.01, inner_half_w, 0.004],
+        drawer.add_geom(name=f"{name}_tray", type=box, pos=[0, 0, -0.03],
+                        size=[DEPTH_M / 2 - 0.01, inner_half_w, 0.004],
                         rgba=rgba, contype=2, conaffinity=1, mass=0.2)
         hx = face_x - HANDLE_STANDOFF_M
         drawer.add_geom(name=f"{name}_handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[HANDLE_RADIUS_M, 0, 0],
@@ -59,7 +63,7 @@ def _add_cabinet(spec: mujoco.MjSpec) -> None:
             drawer.add_geom(type=box, pos=[face_x - HANDLE_STANDOFF_M / 2, sy, 0],
                             size=[HANDLE_STANDOFF_M / 2, 0.004, 0.004], rgba=objects.WHITE, contype=0,
                             conaffinity=0, mass=0.005)
-        drawer.add_site(name=f"{name}_handle", pos=[hx, 0, 0], size=[0.004, 0, 0], group=4)
+        drawer.add_site(name=f"{name}_handle", pos=[hx, 0, 0], size=[C.SITE_RADIUS_M, 0, 0], group=4)
 
 
 class Drawer(Task):
@@ -71,9 +75,9 @@ class Drawer(Task):
         _add_cabinet(spec)
 
     def sample(self, rng: np.random.Generator, level: Difficulty):
-        poses = sample_layout(rng, {"cabinet": (0.66, 0.0)}, level)
+        poses = sample_layout(rng, {"cabinet": (CABINET_X_M, 0.0)}, level)
         x, y, yaw = poses["cabinet"]
-        return int(rng.integers(2)), {"cabinet": (x, y, 0.5 * yaw)}
+        return int(rng.integers(2)), {"cabinet": (x, y, 0.5 * yaw)}  # the cabinet turns half the yaw jitter
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> None:
         x, y, yaw = scene.poses["cabinet"]

@@ -12,6 +12,8 @@ BLUE = [0.15, 0.35, 0.85, 1.0]
 YELLOW = [0.95, 0.8, 0.1, 1.0]
 WHITE = [0.92, 0.92, 0.92, 1.0]
 
+PATCH_HALF_THICKNESS_M = 0.0005  # a flat zone marker: 1 mm thin, lying on the table
+
 
 def add_cube(spec: mujoco.MjSpec, name: str, rgba: list[float]) -> None:
     """A free 4 cm cube; its joint is ``<name>_joint`` and a site ``<name>`` marks its centre."""
@@ -19,24 +21,24 @@ def add_cube(spec: mujoco.MjSpec, name: str, rgba: list[float]) -> None:
     body.add_freejoint(name=f"{name}_joint")
     body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[C.CUBE_HALF_M] * 3, rgba=rgba,
                   mass=0.05, friction=[C.CUBE_FRICTION, 0.005, 0.0001], condim=4)
-    body.add_site(name=name, size=[0.004, 0, 0], group=4)
+    body.add_site(name=name, size=[C.SITE_RADIUS_M, 0, 0], group=4)
 
 
-def add_disc(spec: mujoco.MjSpec, name: str, rgba: list[float], radius_m: float, half_height_m: float,
-             collide: bool = True) -> None:
-    """A static disc lying on the table (a plate, or a flat marker when ``collide`` is false)."""
+def add_disc(spec: mujoco.MjSpec, name: str, rgba: list[float], radius_m: float, half_height_m: float) -> None:
+    """A static disc lying on the table that the arm and the cubes collide with (a plate)."""
     body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, half_height_m])
     body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius_m, half_height_m, 0],
-                  rgba=rgba, contype=1 if collide else 0, conaffinity=1 if collide else 0)
-    body.add_site(name=name, size=[0.004, 0, 0], group=4)
+                  rgba=rgba, contype=1, conaffinity=1)
+    body.add_site(name=name, size=[C.SITE_RADIUS_M, 0, 0], group=4)
 
 
 def add_patch(spec: mujoco.MjSpec, name: str, rgba: list[float], half_size_m: float) -> None:
     """A flat square marker on the table that nothing collides with (a sweep zone)."""
-    body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, 0.0005])
-    body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[half_size_m, half_size_m, 0.0005],
+    body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, PATCH_HALF_THICKNESS_M])
+    body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  size=[half_size_m, half_size_m, PATCH_HALF_THICKNESS_M],
                   rgba=rgba, contype=0, conaffinity=0)
-    body.add_site(name=name, size=[0.004, 0, 0], group=4)
+    body.add_site(name=name, size=[C.SITE_RADIUS_M, 0, 0], group=4)
 
 
 def add_marker(spec: mujoco.MjSpec, name: str, rgba: list[float], radius_m: float) -> None:
@@ -44,4 +46,4 @@ def add_marker(spec: mujoco.MjSpec, name: str, rgba: list[float], radius_m: floa
     body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, 0.15])
     body.add_geom(name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], rgba=rgba,
                   contype=0, conaffinity=0)
-    body.add_site(name=name, size=[0.004, 0, 0], group=4)
+    body.add_site(name=name, size=[C.SITE_RADIUS_M, 0, 0], group=4)

@@ -13,10 +13,16 @@ from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layo
 PLATE_RADIUS_M = 0.06
 PLATE_HALF_HEIGHT_M = 0.005
 HOVER_Z_M = 0.15
-GRASP_Z_M = C.CUBE_HALF_M - 0.006  # finger tips 2 mm above the table: the whole finger pad holds the cube
+# TCP 6 mm below the cube centre: the finger tips (about 15 mm below the TCP) reach down to the table, so the
+# whole finger pad holds the cube
+GRASP_Z_M = C.CUBE_HALF_M - 0.006
 RELEASE_ABOVE_PLATE_M = 0.004
 GRASP_TRIES = 3             # a grasp that misses the cube is retried where the cube is now
 PLATES = ("plate_a", "plate_b")
+# success: the cube centre at least ON_PLATE_MARGIN_M inside the plate's rim, and at most RESTING_TOLERANCE_M above
+# its height when resting on the plate
+ON_PLATE_MARGIN_M = 0.01
+RESTING_TOLERANCE_M = 0.006
 
 
 class PickPlace(Task):
@@ -44,8 +50,8 @@ class PickPlace(Task):
     def success(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> bool:
         cube = data.site("cube").xpos
         plate = data.site(PLATES[scene.target]).xpos
-        on_plate = np.linalg.norm(cube[:2] - plate[:2]) < PLATE_RADIUS_M - 0.01
-        resting = cube[2] < 2 * PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + 0.006
+        on_plate = np.linalg.norm(cube[:2] - plate[:2]) < PLATE_RADIUS_M - ON_PLATE_MARGIN_M
+        resting = cube[2] < 2 * PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + RESTING_TOLERANCE_M
         return bool(on_plate and resting)
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:

@@ -22,7 +22,6 @@ MARKERS = ("marker_a", "marker_b")
 class Reach(Task):
     name = "reach"
     keypoint_names = MARKERS
-    grasp_geoms = ()
 
     def add_objects(self, spec: mujoco.MjSpec) -> None:
         objects.add_marker(spec, "marker_a", objects.BLUE, MARKER_RADIUS_M)
@@ -43,6 +42,7 @@ class Reach(Task):
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
         x, y, _ = scene.poses[MARKERS[scene.target]]
+        # Two gripper dwells (no change of opening) hold the hand at the marker so the final frame is at rest.
         return [Move(((x, y, MARKER_Z_M),), 0.0, gripper=1.0), Grip(1.0), Grip(1.0)]
 
     def ends_at_home(self) -> bool:

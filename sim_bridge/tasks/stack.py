@@ -11,10 +11,16 @@ from hypergoal.sim_bridge.tasks import objects
 from hypergoal.sim_bridge.tasks.base import Difficulty, Scene, Task, sample_layout, set_free_pose
 
 HOVER_Z_M = 0.16
-GRASP_Z_M = C.CUBE_HALF_M - 0.006  # finger tips 2 mm above the table: the whole finger pad holds the cube
+# TCP 6 mm below the cube centre: the finger tips (about 15 mm below the TCP) reach down to the table, so the
+# whole finger pad holds the cube
+GRASP_Z_M = C.CUBE_HALF_M - 0.006
 RELEASE_ABOVE_CUBE_M = 0.004  # gap under the top cube when it is let go
 GRASP_TRIES = 3             # a grasp that misses the cube is retried where the cube is now
 CUBES = ("cube_a", "cube_b")
+# success: the top cube's centre within ON_TOP_TOLERANCE_M of one cube height above the bottom cube's, which
+# rests on the table (centre at most RESTING_TOLERANCE_M above its resting height)
+ON_TOP_TOLERANCE_M = 0.008
+RESTING_TOLERANCE_M = 0.005
 
 
 class Stack(Task):
@@ -43,8 +49,8 @@ class Stack(Task):
         top_name, bottom_name = self.roles(scene)
         top, bottom = data.site(top_name).xpos, data.site(bottom_name).xpos
         aligned = np.linalg.norm(top[:2] - bottom[:2]) < C.CUBE_HALF_M
-        on_top = abs(top[2] - bottom[2] - 2 * C.CUBE_HALF_M) < 0.008
-        bottom_down = bottom[2] < C.CUBE_HALF_M + 0.005
+        on_top = abs(top[2] - bottom[2] - 2 * C.CUBE_HALF_M) < ON_TOP_TOLERANCE_M
+        bottom_down = bottom[2] < C.CUBE_HALF_M + RESTING_TOLERANCE_M
         return bool(aligned and on_top and bottom_down)
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:

@@ -29,6 +29,7 @@ PUSH_SPEED_M_S = 0.12
 DONE_M = 0.015            # the cube centre is this close to the zone centre: stop pushing
 MAX_STROKES = 5
 RETREAT_M = 0.02          # back off along the stroke before lifting
+RESTING_TOLERANCE_M = 0.005  # success: the cube centre at most this far above its resting height
 
 
 class Sweep(Task):
@@ -52,13 +53,13 @@ class Sweep(Task):
         set_free_pose(model, data, "cube_joint", np.array([x, y, C.CUBE_HALF_M]), yaw)
         for zone in ZONES:
             zx, zy, _ = scene.poses[zone]
-            set_static_pose(model, zone, np.array([zx, zy, 0.0005]), 0.0)
+            set_static_pose(model, zone, np.array([zx, zy, objects.PATCH_HALF_THICKNESS_M]), 0.0)
 
     def success(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> bool:
         cube = data.site("cube").xpos
         zone = data.site(ZONES[scene.target]).xpos
         inside = np.all(np.abs(cube[:2] - zone[:2]) < ZONE_HALF_M)
-        return bool(inside and cube[2] < C.CUBE_HALF_M + 0.005)
+        return bool(inside and cube[2] < C.CUBE_HALF_M + RESTING_TOLERANCE_M)
 
     def plan(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> list:
         zone = np.array(scene.poses[ZONES[scene.target]][:2])

@@ -4,8 +4,9 @@ theta^k = theta^(k-1) + eta_k * delta^k. In a block, each layer's current weight
 e_l (through factorised probes U_l^T W_l V_l), a pseudo-forward pass runs from the conditioning embedding through
 [h, e_l] layer by layer, a pseudo-backward pass from a learned "output gradient" g(alpha) produces one update code
 per layer, and a low-rank decoder maps each code to a weight-shaped update A B^T, normalised over the whole tensor
-(LayerNorm without affine); the decoders are shared by the blocks by default. Every layer of the target MLP is generated. Weights stay factorised
-(:mod:`.lowrank`), so neither training nor the probes ever build dense per-sample matrices.
+(LayerNorm without affine); the decoders are shared by the blocks by default. Every layer of the target MLP is
+generated. Weights stay factorised (:mod:`.lowrank`), so neither training nor the probes ever build dense
+per-sample matrices.
 The baseline HyperZero (direct per-layer heads) lives here too.
 """
 
@@ -77,20 +78,20 @@ class RefineBlock(nn.Module):
 
     def forward(self, alpha: torch.Tensor, layers: list[LowRankLayer], step: torch.Tensor) -> None:
         codes = []
-        for l, layer in enumerate(layers):
-            probe = layer.probe(self.probe_out[l], self.probe_in[l]).flatten(1)
-            bias_probe = layer.bias @ self.probe_out[l]
-            codes.append(F.silu(self.encode[l](torch.cat([probe, bias_probe], dim=-1))))
+        for i, layer in enumerate(layers):
+            probe = layer.probe(self.probe_out[i], self.probe_in[i]).flatten(1)
+            bias_probe = layer.bias @ self.probe_out[i]
+            codes.append(F.silu(self.encode[i](torch.cat([probe, bias_probe], dim=-1))))
         hidden = [F.silu(self.start(alpha))]
-        for l, fwd in enumerate(self.forward_steps):
-            hidden.append(F.silu(fwd(torch.cat([hidden[-1], codes[l]], dim=-1))))
+        for i, fwd in enumerate(self.forward_steps):
+            hidden.append(F.silu(fwd(torch.cat([hidden[-1], codes[i]], dim=-1))))
         grad = self.output_grad(alpha)
-        for l in reversed(range(len(self.layers))):
-            grad = F.silu(self.backward_steps[l](torch.cat([grad, hidden[l], codes[l]], dim=-1)))
-            s = self.layers[l]
-            a, b, d_bias = _split_factors(self.decode[l](grad), s.out_dim, s.in_dim, self.rank)
-            layers[l].add_normalised(a, b, step.expand(alpha.shape[0]))
-            layers[l].bias = layers[l].bias + step * _norm_vector(d_bias)
+        for i in reversed(range(len(self.layers))):
+            grad = F.silu(self.backward_steps[i](torch.cat([grad, hidden[i], codes[i]], dim=-1)))
+            s = self.layers[i]
+            a, b, d_bias = _split_factors(self.decode[i](grad), s.out_dim, s.in_dim, self.rank)
+            layers[i].add_normalised(a, b, step.expand(alpha.shape[0]))
+            layers[i].bias = layers[i].bias + step * _norm_vector(d_bias)
 
 
 class HyPoGen(nn.Module):
