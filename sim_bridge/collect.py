@@ -8,8 +8,10 @@ the same file. Ctrl-C leaves a valid file holding the demos finished so far (or 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import multiprocessing as mp
+import signal
 import sys
 import time
 from pathlib import Path
@@ -80,6 +82,20 @@ def _run(job: tuple[str, str, int, float]):
         return None
 
 
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a Ctrl-C that arrives while a demo is being written and raise it afterwards, so every stored demo is
+    whole (a KeyboardInterrupt inside h5py would leave half a demo group behind). Main thread only."""
+    pending: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pending:
+        raise KeyboardInterrupt
+
+
 def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = DEFAULT_WORKERS,
             action_noise_rad: float = 0.0, force: bool = False, progress: bool = True) -> dict:
     """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``)."""
@@ -111,7 +127,8 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
             if ep is None:
                 raise KeyboardInterrupt
             if ep.succeeded:
-                writer.add(ep)
+                with _sigint_deferred():
+                    writer.add(ep)
                 bar.update(1)
             else:
                 discarded += 1
@@ -137,8 +154,9 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
                              f"only {stored} of {episodes} demos were stored, so nothing was written; watch the expert "
                              f"with hypergoal-sim demo --task {task} --difficulty {difficulty} --seed {seed}.")
     samples = writer.total
-    writer.close({"discarded": discarded, "attempted": attempted, "interrupted": interrupted,
-                  "object_pos_names": json.dumps(list(TASKS[task].keypoint_names))})
+    with _sigint_deferred():
+        writer.close({"discarded": discarded, "attempted": attempted, "interrupted": interrupted,
+                      "object_pos_names": json.dumps(list(TASKS[task].keypoint_names))})
     return {"out": str(out), "task": task, "difficulty": difficulty, "episodes": stored, "attempted": attempted,
             "discarded": discarded, "samples": samples, "seconds": round(seconds, 2),
             "demos_per_min": round(60 * stored / max(seconds, 1e-9), 1), "interrupted": interrupted,

@@ -139,3 +139,18 @@ def test_goal_command_writes_the_experts_final_frame(tmp_path):
     assert np.array_equal(image, ep.images[-1])
     again = cli("hypergoal.sim_bridge.cli", "goal", "--task", "stack", "--seed", "4", "--out", str(out))
     assert again.returncode == 1 and "--force" in again.stderr
+
+
+def test_ctrl_c_during_a_write_waits_for_the_demo_to_be_whole():
+    import os
+
+    from hypergoal.sim_bridge.collect import _sigint_deferred
+
+    finished = []
+    with pytest.raises(KeyboardInterrupt):
+        with _sigint_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+            finished.append(True)  # the write goes on to its end
+    assert finished == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
