@@ -114,6 +114,7 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
     attempted = discarded = 0
     start = time.monotonic()
     interrupted = False
+    sigint_handler = signal.getsignal(signal.SIGINT)
     ctx = mp.get_context("spawn")
     try:
         pool = ctx.Pool(min(workers, episodes), initializer=_init_worker)
@@ -137,6 +138,8 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
                 break
     except KeyboardInterrupt:
         interrupted = True
+        # One Ctrl-C is enough: further ones must not cut the shutdown short and leave a partial file behind.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     except BaseException:
         writer.abort()
         raise
@@ -144,7 +147,16 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
         bar.close()
         pool.terminate()
         pool.join()
-    seconds = time.monotonic() - start
+    summary = _finish(writer, task, difficulty, episodes, seed, attempted, discarded, interrupted,
+                      time.monotonic() - start, action_noise_rad)
+    if not interrupted:  # after a Ctrl-C the process is on its way out; later presses stay ignored
+        signal.signal(signal.SIGINT, sigint_handler)
+    return summary
+
+
+def _finish(writer, task: str, difficulty: str, episodes: int, seed: int, attempted: int, discarded: int,
+            interrupted: bool, seconds: float, action_noise_rad: float) -> dict:
+    """Close the file with the demos stored (or drop it when there are none) and build the summary."""
     stored = len(writer.names)
     if stored == 0 or (not interrupted and stored < episodes):
         writer.abort()
@@ -154,10 +166,10 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
                              f"only {stored} of {episodes} demos were stored, so nothing was written; watch the expert "
                              f"with hypergoal-sim demo --task {task} --difficulty {difficulty} --seed {seed}.")
     samples = writer.total
-    with _sigint_deferred():
+    with contextlib.nullcontext() if interrupted else _sigint_deferred():  # after a Ctrl-C, SIGINT is ignored
         writer.close({"discarded": discarded, "attempted": attempted, "interrupted": interrupted,
                       "object_pos_names": json.dumps(list(TASKS[task].keypoint_names))})
-    return {"out": str(out), "task": task, "difficulty": difficulty, "episodes": stored, "attempted": attempted,
+    return {"out": str(writer.path), "task": task, "difficulty": difficulty, "episodes": stored, "attempted": attempted,
             "discarded": discarded, "samples": samples, "seconds": round(seconds, 2),
             "demos_per_min": round(60 * stored / max(seconds, 1e-9), 1), "interrupted": interrupted,
             "action_noise_rad": action_noise_rad}

@@ -112,10 +112,15 @@ def test_ctrl_c_leaves_a_valid_file_or_nothing(tmp_path):
     partial = tmp_path / ".demos.hdf5.partial"
     while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 400_000):
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    for _ in range(3):  # an impatient user: the later presses must not cut the shutdown short
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert not partial.exists()
+    if not out.exists():  # interrupted before the first demo was finished: nothing at all
+        assert "nothing was written" in err
+        return
     with h5py.File(out, "r") as f:
         stored = len(f["data"].keys())
         assert 1 <= stored < 200
