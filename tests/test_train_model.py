@@ -144,3 +144,23 @@ def test_model_config_rejects_bad_values():
         ModelConfig(latent_dim=0)
     with pytest.raises(ConfigError, match="unknown model settings"):
         ModelConfig.from_dict({"latnet_dim": 3})
+
+
+def test_the_kept_checkpoint_still_loads_and_acts():
+    """models/pick_place_d0_full.pt (18/20 closed loop) must stay readable by the current code."""
+    from pathlib import Path
+
+    from hypergoal.training.checkpoint import load_checkpoint
+    from hypergoal.training.config import TrainConfig
+    from hypergoal.training.trainer import build_policy
+
+    ckpt = load_checkpoint(Path(__file__).resolve().parents[1] / "models" / "pick_place_d0_full.pt")
+    cfg = TrainConfig.from_dict(ckpt["config"])
+    policy = build_policy(cfg, ckpt["dims"])
+    policy.load_state_dict(ckpt["state_dict"])
+    image = torch.zeros(1, cfg.data.image_size_px, cfg.data.image_size_px, 3, dtype=torch.uint8)
+    with torch.no_grad():
+        z = policy.encode(image)
+        actions = policy.act(z, z, z, torch.zeros(1, 8), torch.zeros(1, 8))
+    assert actions.shape == (1, cfg.data.chunk, 8) and torch.isfinite(actions).all()
+    assert ckpt["variant"] == "full" and ckpt["data_summary"]["demos"] == 200
