@@ -203,6 +203,13 @@ def _read_frames(group: h5py.Group, keys: Sequence[str], length: int) -> np.ndar
     return np.concatenate(arrays, axis=1)
 
 
+def preprocess_frames(frames: np.ndarray, cfg: DataConfig) -> np.ndarray:
+    """The training image pipeline for frames (T, H, W, 3) uint8 -> (T, S, S, 3) uint8 (crop, area resize)."""
+    out = np.empty((len(frames), cfg.image_size_px, cfg.image_size_px, 3), np.uint8)
+    _resize_images(frames, cfg, out)
+    return out
+
+
 def _resize_images(frames: np.ndarray, cfg: DataConfig, out: np.ndarray) -> None:
     """Crop (when set) and area-resize frames (T, H, W, 3) uint8 into ``out`` (T, S, S, 3) uint8."""
     if cfg.crop_px is not None:

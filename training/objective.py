@@ -39,6 +39,11 @@ class Objective(nn.Module):
 
     def forward(self, batch: dict[str, torch.Tensor], stage: str) -> dict[str, torch.Tensor]:
         """Loss terms and ``total`` (the one to minimise) for ``stage``; batch tensors as built by the trainer."""
+        return self.evaluate(batch, stage)[0]
+
+    def evaluate(self, batch: dict[str, torch.Tensor], stage: str
+                 ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], torch.Tensor | None]:
+        """(loss terms, latents by frame name, predicted normalised action chunk or None) for ``stage``."""
         p = self.policy
         n_shape = len(batch["actions"])
         if stage == "policy":
@@ -64,9 +69,10 @@ class Objective(nn.Module):
             out["privileged"] = losses.privileged_loss(p.privileged_head(z["cur"]), batch["privileged"],
                                                        self.privileged_mean, self.privileged_scale)
             total = total + self.cfg.lambda_privileged * out["privileged"]
+        actions = None
         if "prev" in z:
             actions = p.act(z["prev"], z["cur"], z["goal"], batch["proprio_prev"], batch["proprio_cur"])
             out["policy"] = losses.policy_loss(actions, batch["actions"])
             total = total + out["policy"]
         out["total"] = total
-        return out
+        return out, z, actions

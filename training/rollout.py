@@ -14,7 +14,6 @@ import json
 import sys
 import time
 
-import cv2
 import numpy as np
 import torch
 
@@ -23,20 +22,11 @@ from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
 from hypergoal.training.checkpoint import load_checkpoint
 from hypergoal.training.config import TrainConfig
-from hypergoal.training.data import DataConfig, NormStats
+from hypergoal.training.data import NormStats, preprocess_frames
 from hypergoal.training.trainer import build_policy
 
 SUCCESS_HOLD_TICKS = 10  # the task must stay done this long (0.5 s) for the rollout to end early
 ENSEMBLE_DECAY = 0.1  # weight exp(-decay * age) of older chunk predictions for the same tick (ACT-style)
-
-
-def preprocess(image: np.ndarray, data: DataConfig) -> np.ndarray:
-    """The training pipeline's crop and resize of one (H, W, 3) uint8 frame."""
-    if data.crop_px:
-        top, left, h, w = data.crop_px
-        image = image[top:top + h, left:left + w]
-    size = data.image_size_px
-    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
 class TorchAgent:
@@ -51,7 +41,7 @@ class TorchAgent:
         self.chunk = self.cfg.data.chunk
 
     def _z(self, image: np.ndarray) -> torch.Tensor:
-        return self.policy.encode(torch.from_numpy(preprocess(image, self.cfg.data)[None]))
+        return self.policy.encode(torch.from_numpy(preprocess_frames(image[None], self.cfg.data)))
 
     @torch.no_grad()
     def reset(self, goal_image: np.ndarray) -> None:

@@ -121,7 +121,9 @@ class Trainer:
         out = {k: torch.from_numpy(batch[k]) for k in ("proprio_prev", "proprio_cur", "actions")}
         if "privileged" in batch and stage == "pretrain":
             out["privileged"] = torch.from_numpy(batch["privileged"])
-        for key in ("prev", "cur", "next", "goal"):
+        # encoder pretraining on privileged state does not look at frame t-1
+        keys = ("cur", "next", "goal") if "privileged" in out else ("prev", "cur", "next", "goal")
+        for key in keys:
             idx = batch[f"idx_{key}"]
             if stage == "policy":
                 out[f"z_{key}"] = latents[torch.from_numpy(idx)]
@@ -232,11 +234,9 @@ class Trainer:
                                                       rng)):
             if n_batch >= self.cfg.val_batches:
                 break
-            tensors = self._tensors(batch, "policy" if stage == "policy" else "finetune", latents)
-            terms = self.objective(tensors, "policy" if stage == "policy" else "finetune")
-            z = {k: tensors[f"z_{k}"] for k in ("prev", "cur", "goal")} if stage == "policy" else \
-                {k: self.policy.encode(tensors[f"image_{k}"]) for k in ("prev", "cur", "goal")}
-            pred = self.policy.act(z["prev"], z["cur"], z["goal"], tensors["proprio_prev"], tensors["proprio_cur"])
+            # every stage is judged as a whole policy: latents of all four frames, the action loss included
+            eval_stage = "policy" if stage == "policy" else "finetune"
+            terms, z, pred = self.objective.evaluate(self._tensors(batch, eval_stage, latents), eval_stage)
             err = self.stats.denormalize_actions(pred[:, 0].numpy()) - \
                 self.stats.denormalize_actions(batch["actions"][:, 0])
             terms["joint_rmse_rad_sq"] = torch.tensor(float((err[:, :7] ** 2).mean()))
