@@ -211,13 +211,26 @@ def preprocess_frames(frames: np.ndarray, cfg: DataConfig) -> np.ndarray:
 
 
 def _resize_images(frames: np.ndarray, cfg: DataConfig, out: np.ndarray) -> None:
-    """Crop (when set) and area-resize frames (T, H, W, 3) uint8 into ``out`` (T, S, S, 3) uint8."""
+    """Crop (when set) and area-resize frames (T, H, W, 3) uint8 into ``out`` (T, S, S, 3) uint8.
+
+    When the (cropped) side is a whole multiple f of S the resize is an exact block mean, rounded half up:
+    (sum of the f x f block + f*f // 2) // (f*f) -- what cv2's INTER_AREA gives at f = 2, and what the exported
+    encoder graph computes, so training and the robot see identical pixels. Other sizes fall back to cv2.
+    """
     if cfg.crop_px is not None:
         top, left, height, width = cfg.crop_px
         frames = frames[:, top:top + height, left:left + width]
     size = cfg.image_size_px
-    if frames.shape[1:3] == (size, size):
+    height, width = frames.shape[1:3]
+    if (height, width) == (size, size):
         out[:] = frames
+        return
+    if height == width and height % size == 0 and height // size != 2:  # at f = 2 cv2 is the same and 30x faster
+        f = height // size
+        chunk = 256  # frames per block, so the int32 sums stay small in memory
+        for start in range(0, len(frames), chunk):
+            block = frames[start:start + chunk].reshape(-1, size, f, size, f, 3).sum((2, 4), dtype=np.int32)
+            out[start:start + chunk] = (block + f * f // 2) // (f * f)
         return
     for i, frame in enumerate(frames):
         out[i] = cv2.resize(np.ascontiguousarray(frame), (size, size), interpolation=cv2.INTER_AREA)

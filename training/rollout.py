@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from hypergoal.cli_util import run_cli
+from hypergoal.manifest import DEFAULT_ENSEMBLE_DECAY
 from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
 from hypergoal.training.checkpoint import load_checkpoint
@@ -26,7 +27,7 @@ from hypergoal.training.data import NormStats, preprocess_frames
 from hypergoal.training.trainer import build_policy
 
 SUCCESS_HOLD_TICKS = 10  # the task must stay done this long (0.5 s) for the rollout to end early
-ENSEMBLE_DECAY = 0.1  # weight exp(-decay * age) of older chunk predictions for the same tick (ACT-style)
+ENSEMBLE_DECAY = DEFAULT_ENSEMBLE_DECAY
 
 
 class TorchAgent:

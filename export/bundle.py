@@ -1,0 +1,236 @@
+"""hypergoal-export's work: checkpoint -> ONNX graphs -> parity check -> epsilon -> manifest, all or nothing.
+
+Everything is written into a staging folder next to ``--out``; only when every check passed is it moved into
+place, so a failed export leaves no bundle (and an existing one untouched unless ``--force`` replaced it).
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hypergoal.config import load_sim_config
+from hypergoal.errors import HypergoalError
+from hypergoal.export import calibrate, parity
+from hypergoal.export.graphs import build_graph
+from hypergoal.export.heldout import load_held_out, training_env
+from hypergoal.export.onnx_io import DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec
+from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
+                                VARIANT_GRAPHS, sha256_file, write_manifest)
+from hypergoal.robot import RobotDescription, load_robot
+from hypergoal.runtime.sessions import open_session
+from hypergoal.training.checkpoint import load_checkpoint
+from hypergoal.training.config import TrainConfig
+from hypergoal.training.data import NormStats
+from hypergoal.training.trainer import build_policy
+
+PARITY_SAMPLES = 64
+CALIBRATION_DEMOS = 20
+#: --int8 refuses a bundle whose joint targets move further than this from the fp32 model's [rad]
+INT8_MAX_JOINT_ERROR_RAD = 0.01
+
+
+class ExportError(HypergoalError):
+    """The checkpoint cannot be exported, or the exported bundle failed its checks (exit code 1)."""
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    out: Path
+    variant: str
+    parity: dict
+    calibration: dict | None
+    epsilon: float | None
+    files: dict[str, int]  # name -> bytes
+    seconds: float
+
+
+def _check_out(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ExportError(f"--out {out} is a file; give a folder for the bundle.")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ExportError(f"--out {out} is not empty; pass --force to replace it or choose another folder.")
+
+
+def _source_image_shape(envs: list[dict]) -> tuple[int, int, int]:
+    for env in envs:
+        size = env.get("image_size")
+        if isinstance(size, (list, tuple)) and len(size) == 2:
+            return int(size[0]), int(size[1]), 3
+    cam = load_sim_config().camera
+    return cam.height_px, cam.width_px, 3
+
+
+def _resize_factor(cfg: TrainConfig, image_shape: tuple[int, int, int]) -> int:
+    crop = cfg.data.crop_px
+    height, width = (crop[2], crop[3]) if crop else image_shape[:2]
+    size = cfg.data.image_size_px
+    if height != width or height % size:
+        raise ExportError(f"the encoder graph resizes by whole block means, but the {height}x{width} camera image "
+                          f"(after crop) is not a whole multiple of the {size} px training size; retrain with a "
+                          f"crop_px or image_size_px that divides it.")
+    return height // size
+
+
+def _load_policy(ckpt: dict, path: Path):
+    cfg = TrainConfig.from_dict(ckpt["config"])
+    if ckpt.get("variant", cfg.model.variant) != cfg.model.variant:
+        raise ExportError(f"{path} names variant {ckpt.get('variant')!r} but its config says "
+                          f"{cfg.model.variant!r}; the checkpoint is inconsistent, retrain it.")
+    try:
+        policy = build_policy(cfg, ckpt["dims"])
+        policy.load_state_dict(ckpt["state_dict"])
+        stats = NormStats.from_dict(ckpt["norm_stats"])
+    except (KeyError, RuntimeError, TypeError) as err:
+        raise ExportError(f"{path} does not hold the weights its config describes ({type(err).__name__}); "
+                          f"give a checkpoint written by hypergoal-train.") from err
+    return cfg, policy.eval(), stats
+
+
+def _quantize(path: Path) -> None:
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    tmp = path.with_name(path.stem + ".int8.onnx")
+    quantize_dynamic(str(path), str(tmp), weight_type=QuantType.QInt8)
+    os.replace(tmp, path)
+
+
+def _robot_section(robot: RobotDescription) -> dict:
+    return {"name": robot.name, "joint_names": list(robot.joint_names),
+            "joint_lower_rad": robot.joint_lower_rad.tolist(), "joint_upper_rad": robot.joint_upper_rad.tolist(),
+            "joint_velocity_max_rad_s": robot.joint_velocity_max_rad_s.tolist(), "gripper_range": [0.0, 1.0]}
+
+
+def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, opset: int = DEFAULT_OPSET,
+                  force: bool = False, dynamo: bool = False, epsilon: float | None = None, robot: str = "panda",
+                  int8_max_error_rad: float = INT8_MAX_JOINT_ERROR_RAD, log=print) -> ExportResult:
+    """Export ``checkpoint`` to the bundle folder ``out`` (see the module docstring); raises on any failure."""
+    start = time.monotonic()
+    checkpoint, out = Path(checkpoint), Path(out)
+    _check_out(out, force)
+    ckpt = load_checkpoint(checkpoint)
+    cfg, policy, stats = _load_policy(ckpt, checkpoint)
+    variant = cfg.model.variant
+    arm = load_robot(robot)
+    if stats.action_mean.shape[0] != arm.n_joints + 1:
+        raise ExportError(f"the model acts on {stats.action_mean.shape[0]} values but the {arm.name} arm takes "
+                          f"{arm.n_joints} joint targets + 1 gripper command; export for the arm it was trained on.")
+    summary = ckpt.get("data_summary", {})
+    envs = training_env(summary.get("files", []))
+    demos = load_held_out(summary, cfg.data, CALIBRATION_DEMOS)
+    image_shape = demos[0].images.shape[1:] if demos else _source_image_shape(envs)
+    factor = _resize_factor(cfg, image_shape)
+
+    staging = out.parent / f".{out.name}.partial-{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    try:
+        torch.set_num_threads(1)
+        dims = {"image_shape": image_shape, "latent_dim": cfg.model.latent_dim, "proprio_dim": stats.proprio_mean.size,
+                "proprio_embed_dim": cfg.model.proprio_embed_dim}
+        meta = {"hypergoal.format_version": FORMAT_VERSION, "hypergoal.variant": variant,
+                "hypergoal.latent_dim": cfg.model.latent_dim, "hypergoal.chunk": cfg.data.chunk,
+                "hypergoal.action_dim": stats.action_mean.size, "hypergoal.checkpoint_sha256": sha256_file(checkpoint)}
+        if policy.uses_theta:
+            meta["hypergoal.theta_size"] = policy.layout.size
+        graphs, fp32_paths = {}, {}
+        roles = VARIANT_GRAPHS[variant]
+        for role in roles:
+            path = staging / f"{role}.onnx"
+            module = build_graph(role, policy, crop_px=cfg.data.crop_px, factor=factor)
+            export_graph(module, role, example_inputs(role, **dims), path, opset=opset, metadata=meta, dynamo=dynamo)
+            fp32_paths[role] = path
+        samples = parity.make_samples(demos, stats, image_shape, PARITY_SAMPLES)
+        reference = parity.torch_reference(policy, cfg.data, stats, samples)
+        layout = policy.layout if policy.uses_theta else None
+        report = {"samples": samples.source,
+                  "fp32": parity.compare(reference, parity.bundle_outputs(fp32_paths, variant, layout, stats, samples),
+                                         stats, cfg.data.chunk, arm.n_joints)}
+        log(f"parity fp32 ({samples.source}): latent {report['fp32']['latent_max_abs']:.2e}, theta "
+            f"{report['fp32']['theta_max_abs'] if report['fp32']['theta_max_abs'] is None else format(report['fp32']['theta_max_abs'], '.2e')}, "
+            f"action {report['fp32']['action_norm_max_abs']:.2e} (normalised), "
+            f"joints {report['fp32']['joint_max_abs_rad']:.2e} rad max")
+        if not report["fp32"]["action_norm_max_abs"] <= parity.FP32_ACTION_TOLERANCE:
+            raise ExportError(f"the fp32 bundle's actions differ from torch by {report['fp32']['action_norm_max_abs']:.2e}"
+                              f" (normalised; the limit is {parity.FP32_ACTION_TOLERANCE:.0e}); no bundle was written, "
+                              f"report this with the checkpoint.")
+        quantized = set()
+        if int8:
+            quantized = {role for role in roles if role in ("hypernet", "hypernet_goal", "policy")}
+            for role in quantized:
+                _quantize(fp32_paths[role])
+            report["int8"] = parity.compare(reference, parity.bundle_outputs(fp32_paths, variant, layout, stats, samples),
+                                            stats, cfg.data.chunk, arm.n_joints)
+            report["int8"]["limit_joint_max_abs_rad"] = int8_max_error_rad
+            log(f"parity int8: joints {report['int8']['joint_max_abs_rad']:.2e} rad max, "
+                f"{report['int8']['joint_median_abs_rad']:.2e} rad median (limit {int8_max_error_rad} rad max)")
+            if not report["int8"]["joint_max_abs_rad"] <= int8_max_error_rad:
+                raise ExportError(f"int8 quantisation moves joint targets by up to {report['int8']['joint_max_abs_rad']:.3f}"
+                                  f" rad, more than the {int8_max_error_rad} rad allowed; export in fp32 (without "
+                                  f"--int8) instead.")
+
+        calibration = None
+        if demos:
+            encoder = open_session(fp32_paths["encoder"])
+            calibration = calibrate.calibrate(lambda im: encoder.run(None, {"image": im})[0], demos, arm.n_joints)
+        eps = epsilon if epsilon is not None else (calibration or {}).get("epsilon")
+        if calibration:
+            log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos: "
+                f"accuracy {calibration['accuracy']:.3f}, recall {calibration['recall']:.3f} "
+                f"({calibration['positives']} goal / {calibration['negatives']} non-goal frames)")
+        if epsilon is not None:
+            log(f"goal threshold: epsilon {epsilon} as given by --epsilon")
+        elif eps is None:
+            log("goal threshold: not calibrated (the training demos are not at hand); goal detection is off "
+                "until the bundle is exported with --epsilon or next to its demos")
+
+        for role in roles:
+            graphs[role] = {"file": fp32_paths[role].name, **graph_io_spec(fp32_paths[role]),
+                            "int8": role in quantized}
+        control_hz = next((float(e["control_hz"]) for e in envs if "control_hz" in e), load_sim_config().control_hz)
+        content = {
+            "variant": variant, "conditioning": CONDITIONING[variant], "opset": opset,
+            "exporter": "dynamo" if dynamo else "torchscript",
+            "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "checkpoint": {"file": checkpoint.name, "sha256": meta["hypergoal.checkpoint_sha256"],
+                           "seed": ckpt.get("seed"), "progress": ckpt.get("progress")},
+            "training": {"tasks": sorted({e["task"] for e in envs if "task" in e}),
+                         "difficulties": sorted({e["difficulty"] for e in envs if "difficulty" in e}),
+                         "demos": summary.get("demos"), "frames": summary.get("frames")},
+            "graphs": graphs,
+            "image": {"height_px": image_shape[0], "width_px": image_shape[1], "channels": 3, "dtype": "uint8",
+                      "layout": "HWC RGB", "crop_px": None if cfg.data.crop_px is None else list(cfg.data.crop_px),
+                      "size_px": cfg.data.image_size_px, "resize": "block mean rounded half up", "scale": "1/255"},
+            "latent_dim": cfg.model.latent_dim,
+            "proprio": {"dim": int(stats.proprio_mean.size), "names": [*arm.joint_names, "gripper"],
+                        "mean": stats.proprio_mean.tolist(), "std": stats.proprio_std.tolist(),
+                        "embed_dim": cfg.model.proprio_embed_dim},
+            "action": {"dim": int(stats.action_mean.size), "chunk": cfg.data.chunk,
+                       "names": [*arm.joint_names, "gripper"], "units": "joint targets [rad], gripper opening [0, 1]",
+                       "mean": stats.action_mean.tolist(), "std": stats.action_std.tolist(),
+                       "ensemble_decay": DEFAULT_ENSEMBLE_DECAY},
+            "policy_input": ["latent_prev", "latent_current", "proprio_embed_prev", "proprio_embed"],
+            "theta": policy.layout.to_dict() if policy.uses_theta else None,
+            "goal": {"epsilon": eps, "metric": "euclidean", "hold_ticks": DEFAULT_GOAL_HOLD_TICKS,
+                     "calibration": calibration},
+            "robot": _robot_section(arm),
+            "control": {"rate_hz": control_hz},
+            "parity": report,
+        }
+        write_manifest(staging, content)
+        if out.exists():
+            shutil.rmtree(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    files = {p.name: p.stat().st_size for p in sorted(out.iterdir())}
+    return ExportResult(out, variant, report, calibration, eps, files, time.monotonic() - start)

@@ -1,0 +1,49 @@
+"""hypergoal-export: a checkpoint becomes an ONNX bundle the torch-free runtime can run.
+
+    hypergoal-export run/model.pt --out bundle/ [--int8] [--opset N] [--force]
+
+Exit codes: 0 exported, 1 bad input or a failed check (nothing written), 2 usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.export.bundle import INT8_MAX_JOINT_ERROR_RAD, export_bundle
+from hypergoal.export.onnx_io import DEFAULT_OPSET
+
+
+def _main(argv: list[str] | None) -> int:
+    p = argparse.ArgumentParser(prog="hypergoal-export", description=__doc__.splitlines()[0])
+    p.add_argument("checkpoint", help="model.pt written by hypergoal-train")
+    p.add_argument("--out", required=True, help="bundle folder to write")
+    p.add_argument("--int8", action="store_true", help="dynamic int8 quantisation of the hypernetwork")
+    p.add_argument("--int8-max-error-rad", type=float, default=INT8_MAX_JOINT_ERROR_RAD,
+                   help="refuse an int8 bundle whose joint targets move further than this from fp32 [rad]")
+    p.add_argument("--opset", type=int, default=DEFAULT_OPSET)
+    p.add_argument("--epsilon", type=float, default=None, help="goal threshold instead of the calibrated one")
+    p.add_argument("--robot", default="panda", help="robot description in config/robots/")
+    p.add_argument("--dynamo", action="store_true", help="use torch's torch.export-based ONNX exporter")
+    p.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    result = export_bundle(args.checkpoint, args.out, int8=args.int8, opset=args.opset, force=args.force,
+                           dynamo=args.dynamo, epsilon=args.epsilon, robot=args.robot,
+                           int8_max_error_rad=args.int8_max_error_rad)
+    size = sum(result.files.values())
+    lines = [f"{result.variant} bundle in {result.out}: {', '.join(result.files)} ({size / 1e6:.1f} MB) "
+             f"in {result.seconds:.1f} s"]
+    print_summary(lines, {"out": str(result.out), "variant": result.variant, "parity": result.parity,
+                          "calibration": result.calibration, "epsilon": result.epsilon, "files": result.files,
+                          "bytes": size, "seconds": round(result.seconds, 2)}, args.json)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

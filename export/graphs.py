@@ -1,0 +1,106 @@
+"""The torch modules that become the bundle's ONNX graphs, each a thin view of a trained :class:`GoalPolicy`.
+
+encoder        image (B, H, W, 3) uint8 -> latent (B, Z)           crop + block-mean resize + /255 inside the graph
+proprio        proprio_norm (B, J+G) float32 -> proprio_embed (B, E)
+hypernet       latent_current (B, Z), latent_goal (B, Z) -> theta (B, P)      full variant, every step
+hypernet_goal  latent_goal (B, Z) -> theta (B, P)                             goal (G) and hyperzero, once per goal
+policy         latent_prev, latent_current, latent_goal (B, Z), proprio_embed_prev, proprio_embed (B, E)
+               -> action_norm (B, chunk * A)                                  gcbc (no generated weights)
+
+theta is laid out as :class:`hypergoal.theta.ThetaLayout`; the target MLP itself runs on the robot in numpy.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from hypergoal.training.models.policy import GoalPolicy
+
+
+class EncoderGraph(nn.Module):
+    """Camera frame as the arm sends it -> latent, with the training image pipeline inside the graph.
+
+    ``crop_px`` (top, left, height, width) [source px] or None; the (cropped) square side must be ``factor`` times
+    the training size. The resize is the exact block mean rounded half up, as in ``training.data``.
+    """
+
+    def __init__(self, policy: GoalPolicy, crop_px: tuple[int, int, int, int] | None, factor: int):
+        super().__init__()
+        self.encoder = policy.encoder
+        self.crop_px = crop_px
+        self.factor = factor
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        x = image.permute(0, 3, 1, 2).to(torch.float32)
+        if self.crop_px is not None:
+            top, left, height, width = self.crop_px
+            x = x[:, :, top:top + height, left:left + width]
+        if self.factor > 1:
+            n = self.factor * self.factor
+            block_sum = torch.round(nn.functional.avg_pool2d(x, self.factor) * n)
+            x = torch.floor((block_sum + n // 2) / n)
+        return self.encoder(x / 255.0)
+
+
+class ProprioGraph(nn.Module):
+    """Normalised proprioception -> its embedding P(s)."""
+
+    def __init__(self, policy: GoalPolicy):
+        super().__init__()
+        self.proprio = policy.proprio
+
+    def forward(self, proprio_norm: torch.Tensor) -> torch.Tensor:
+        return self.proprio(proprio_norm)
+
+
+class HypernetGraph(nn.Module):
+    """Full variant: (z_t, z_goal) -> theta, dense in ThetaLayout order."""
+
+    def __init__(self, policy: GoalPolicy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, latent_current: torch.Tensor, latent_goal: torch.Tensor) -> torch.Tensor:
+        return self.policy.theta(latent_current, latent_goal).dense()
+
+
+class HypernetGoalGraph(nn.Module):
+    """G-variant and HyperZero: z_goal -> theta (the current latent is not an input)."""
+
+    def __init__(self, policy: GoalPolicy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, latent_goal: torch.Tensor) -> torch.Tensor:
+        return self.policy.theta(latent_goal, latent_goal).dense()
+
+
+class GcbcPolicyGraph(nn.Module):
+    """GCBC baseline: the fixed MLP on [z_(t-1), z_t, z_goal, P(s_(t-1)), P(s_t)] -> normalised action chunk."""
+
+    def __init__(self, policy: GoalPolicy):
+        super().__init__()
+        self.gcbc = policy.gcbc
+
+    def forward(self, latent_prev, latent_current, latent_goal, proprio_embed_prev, proprio_embed):
+        return self.gcbc(torch.cat([latent_prev, latent_current, latent_goal, proprio_embed_prev, proprio_embed], -1))
+
+
+#: graph role -> (input names, output names)
+GRAPH_IO = {
+    "encoder": (("image",), ("latent",)),
+    "proprio": (("proprio_norm",), ("proprio_embed",)),
+    "hypernet": (("latent_current", "latent_goal"), ("theta",)),
+    "hypernet_goal": (("latent_goal",), ("theta",)),
+    "policy": (("latent_prev", "latent_current", "latent_goal", "proprio_embed_prev", "proprio_embed"),
+               ("action_norm",)),
+}
+
+
+def build_graph(role: str, policy: GoalPolicy, *, crop_px=None, factor: int = 1) -> nn.Module:
+    """The module for ``role`` (see :data:`GRAPH_IO`), in eval mode."""
+    modules = {"encoder": lambda: EncoderGraph(policy, crop_px, factor), "proprio": lambda: ProprioGraph(policy),
+               "hypernet": lambda: HypernetGraph(policy), "hypernet_goal": lambda: HypernetGoalGraph(policy),
+               "policy": lambda: GcbcPolicyGraph(policy)}
+    return modules[role]().eval()
