@@ -1,0 +1,122 @@
+"""hypergoal-run: drive the arm toward the arrangement a goal image shows.
+
+    hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal] [--max-steps N]
+                  [--rate-hz HZ] [--record DIR] [--json]
+
+With no --robot it runs on the embedded MuJoCo arm, on the scene named by goal.json (written next to the goal image
+by `hypergoal-sim goal`). Exit codes: 0 goal reached, 1 bad input or setup error (nothing moved), 2 usage,
+3 timeout, 4 safety stop or fault, 130 stopped with Ctrl-C (the arm holds position).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+import time
+
+from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.drivers.arm import Arm
+from hypergoal.errors import UsageError
+from hypergoal.runtime.goal import default_bundle, load_goal
+from hypergoal.runtime.loop import ControlLoop, LoopConfig
+from hypergoal.runtime.policy import Policy
+from hypergoal.runtime.recorder import Recorder
+from hypergoal.runtime.sessions import DEFAULT_THREADS
+
+ROBOTS = ("sim", "zenoh", "can")
+
+
+def process_start_ns() -> int:
+    """This process's start on the time.monotonic_ns() clock (Linux /proc), so start-up time counts imports."""
+    try:
+        ticks = int(open("/proc/self/stat").read().rsplit(")", 1)[1].split()[19])
+        age_ns = time.clock_gettime_ns(time.CLOCK_BOOTTIME) - ticks * 1_000_000_000 // os.sysconf("SC_CLK_TCK")
+        return time.monotonic_ns() - age_ns
+    except (OSError, ValueError, IndexError):
+        return time.monotonic_ns()
+
+
+def build_arm(args, scene: dict | None) -> Arm:
+    """The arm named by --robot: the in-process simulator here, or a transport driver from config/robots/."""
+    if args.robot == "sim":
+        task = args.task or (scene or {}).get("task")
+        difficulty = args.difficulty or (scene or {}).get("difficulty")
+        seed = args.seed if args.seed is not None else (scene or {}).get("seed")
+        if task is None or difficulty is None or seed is None:
+            raise UsageError("the simulated arm needs a scene: keep the goal.json next to the goal image or pass "
+                             "--task, --difficulty and --seed.")
+        from hypergoal.sim_bridge.sim_driver import InProcessSimArm  # only here: the robot side has no MuJoCo
+
+        return InProcessSimArm(task, difficulty, int(seed), control_hz=args.rate_hz, realtime=not args.fast)
+    from hypergoal.drivers.registry import open_arm
+
+    return open_arm(args.robot, robot_id=args.robot_id)
+
+
+def _main(argv: list[str] | None) -> int:
+    started_ns = process_start_ns()
+    p = argparse.ArgumentParser(prog="hypergoal-run", description=__doc__.splitlines()[0])
+    p.add_argument("--goal", required=True, help="goal image (PNG) as the arm's camera would see the goal")
+    p.add_argument("--bundle", help="bundle folder from hypergoal-export (default: the one shipped for the task)")
+    p.add_argument("--robot", default="sim", help="sim (in-process MuJoCo arm), zenoh, can, or a config/robots YAML")
+    p.add_argument("--robot-id", default=None, help="robot id on the wire (default from the robot config)")
+    p.add_argument("--variant", choices=("full", "goal"), default=None,
+                   help="which shipped bundle to use (full: theta every step; goal: theta once per goal)")
+    p.add_argument("--max-steps", type=int, default=None, help="timeout in control ticks (exit 3)")
+    p.add_argument("--rate-hz", type=float, default=None, help="control rate (default from the bundle)")
+    p.add_argument("--record", default=None, help="folder for per-step telemetry, plot and video")
+    p.add_argument("--threads", type=int, default=DEFAULT_THREADS, help="onnxruntime intra-op threads")
+    p.add_argument("--task", help="simulated scene when there is no goal.json")
+    p.add_argument("--difficulty")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--fast", action="store_true", help="simulated arm only: run as fast as it steps, not real time")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    if args.max_steps is not None and args.max_steps < 1:
+        raise UsageError("--max-steps must be at least 1.")
+
+    goal = load_goal(args.goal)
+    task = args.task or (goal.scene or {}).get("task")
+    bundle = args.bundle or default_bundle(task, args.variant or "full")
+    policy = Policy.from_bundle(bundle, threads=args.threads)
+    if args.variant is not None and args.bundle and policy.variant != args.variant:
+        raise UsageError(f"--variant {args.variant} asks for another model than the {policy.variant} bundle "
+                         f"{bundle}; drop --variant or give a {args.variant} bundle.")
+    policy._check_image(goal.image, f"goal image {args.goal}")
+    cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
+    arm = build_arm(args, goal.scene)
+    policy.check_arm(arm.robot)
+    policy.set_goal(goal.image)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    recorder = None
+    summary = {"bundle": str(bundle), "variant": policy.variant, "robot": args.robot, "rate_hz": cfg.rate_hz,
+               "epsilon": cfg.epsilon}
+    try:
+        with arm:
+            if args.record:
+                recorder = Recorder(args.record, policy.image_shape, list(arm.robot.joint_names), cfg.epsilon,
+                                    cfg.rate_hz)
+            result = ControlLoop(arm, policy, cfg, recorder=recorder, stop=stop, started_ns=started_ns).run()
+        summary = {**result.summary(), **summary}
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if recorder is not None:  # also after a fault: what was recorded is kept, with its plot and video
+            recorder.close(summary)
+    env = "" if result.env_success is None else f"; the simulator says {'done' if result.env_success else 'not done'}"
+    lines = [f"{result.result}: {result.reason} after {result.steps} steps{env}",
+             f"step compute median {summary['step_ms_median']} ms, p99 {summary['step_ms_p99']} ms; "
+             f"missed ticks {result.missed_ticks}"]
+    print_summary(lines, summary, args.json)
+    return result.exit_code
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""Goal inputs of hypergoal-run: the goal image, the scene it was made from (goal.json), the default bundles."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+
+from hypergoal.errors import HypergoalError
+
+#: models/index.yaml maps task -> variant -> bundle folder (relative to models/)
+MODELS_INDEX = "index.yaml"
+
+
+class GoalInputError(HypergoalError):
+    """The goal image or its scene file is missing or unreadable (exit code 1)."""
+
+
+@dataclass(frozen=True)
+class Goal:
+    """The goal image (H, W, 3) uint8 RGB and, when a goal.json sits next to it, the scene it shows."""
+
+    image: np.ndarray
+    scene: dict | None
+
+
+def load_goal(path: Path | str) -> Goal:
+    """Read a goal PNG (any 8-bit RGB image file) and the ``goal.json`` written next to it by hypergoal-sim goal."""
+    path = Path(path)
+    if not path.is_file():
+        raise GoalInputError(f"no goal image at {path}; make one with `hypergoal-sim goal` or give its path.")
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise GoalInputError(f"{path} is not a readable image; give a PNG or JPEG goal image.")
+    if raw.dtype != np.uint8:
+        raise GoalInputError(f"{path} has {raw.dtype} pixels; the goal image must be 8-bit RGB like the camera's.")
+    if raw.ndim != 3 or raw.shape[2] != 3:
+        channels = 1 if raw.ndim == 2 else raw.shape[2]
+        raise GoalInputError(f"{path} has {channels} channel(s); the goal image must be 3-channel RGB like the "
+                             f"camera's (it is rejected, not converted).")
+    image = cv2.cvtColor(raw, cv2.COLOR_BGR2RGB)
+    scene_path = path.with_suffix(".json")
+    scene = None
+    if scene_path.is_file():
+        try:
+            scene = json.loads(scene_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise GoalInputError(f"{scene_path} is not valid JSON ({err.msg if hasattr(err, 'msg') else err}); "
+                                 f"write it again with `hypergoal-sim goal`.") from err
+        if not isinstance(scene, dict) or not {"task", "difficulty", "seed"} <= set(scene):
+            raise GoalInputError(f"{scene_path} lacks task, difficulty or seed; write it again with "
+                                 f"`hypergoal-sim goal`.")
+    return Goal(image, scene)
+
+
+def models_dir() -> Path:
+    """Where shipped bundles live: $HYPERGOAL_MODELS, else the repository's models/ folder."""
+    env = os.environ.get("HYPERGOAL_MODELS")
+    return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
+
+
+def default_bundle(task: str | None, variant: str) -> Path:
+    """The shipped bundle for ``task`` and ``variant`` (models/index.yaml), or a clear error saying what to pass."""
+    index_path = models_dir() / MODELS_INDEX
+    index = yaml.safe_load(index_path.read_text()) if index_path.is_file() else {}
+    if task is None:
+        raise GoalInputError("no --bundle was given and the goal has no goal.json naming its task; pass --bundle "
+                             "DIR (a folder written by hypergoal-export).")
+    folder = (index or {}).get(task, {}).get(variant)
+    if folder is None:
+        raise GoalInputError(f"no {variant} bundle ships for the task {task!r} yet; pass --bundle DIR (a folder "
+                             f"written by hypergoal-export).")
+    return models_dir() / folder

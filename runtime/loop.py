@@ -1,0 +1,192 @@
+"""The fixed-rate control loop (DESIGN §5): newest frame + joint state -> policy -> safety filter -> send -> goal check.
+
+Deadlines: tick k is due at start + k * period; a tick that starts more than one period late counts the skipped
+ticks as missed and the schedule moves on (no burst of catch-up commands). An arm with ``lockstep`` (the in-process
+simulator, which advances one control period per command) is driven as fast as it answers.
+Stale observation (older than ``obs_timeout_s``) -> hold the last measured position; stale for ``stop_timeout_s``
+-> stop (exit 4). E-stop -> stop at once (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
+consecutive ticks (exit 0). No goal within ``max_steps`` -> exit 3. A stop request (Ctrl-C) -> hold, exit 130.
+Nothing is logged or allocated per tick beyond small scalars; telemetry goes through the recorder's ring.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hypergoal.cli_util import EXIT_INTERRUPTED
+from hypergoal.config import config_path, load_yaml, require_finite
+from hypergoal.drivers.arm import Arm, ArmFault
+from hypergoal.runtime.policy import Policy
+from hypergoal.runtime.recorder import Recorder
+from hypergoal.runtime.safety import REASONS, SafetyFilter
+
+EXIT_GOAL, EXIT_TIMEOUT, EXIT_SAFETY_STOP = 0, 3, 4
+RESULT_EXIT_CODES = {"goal": EXIT_GOAL, "timeout": EXIT_TIMEOUT, "safety_stop": EXIT_SAFETY_STOP,
+                     "interrupted": EXIT_INTERRUPTED}
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Timing and limits of one run; seconds unless named otherwise. ``epsilon`` None turns goal detection off."""
+
+    rate_hz: float
+    max_steps: int
+    ready_timeout_s: float
+    obs_timeout_s: float
+    stop_timeout_s: float
+    epsilon: float | None
+    goal_hold_ticks: int
+    max_step_fraction: float
+    joint_limit_margin_rad: float
+
+    @classmethod
+    def load(cls, policy: Policy, *, rate_hz: float | None = None, max_steps: int | None = None,
+             path: Path | str | None = None) -> LoopConfig:
+        """From ``config/runtime.yaml`` (or ``path``), the bundle's manifest, and command-line overrides."""
+        raw = load_yaml(path or config_path("runtime.yaml"))
+        values = {k: require_finite(k, raw[k], positive=k != "joint_limit_margin_rad")[0]
+                  for k in ("ready_timeout_s", "obs_timeout_s", "stop_timeout_s", "episode_timeout_s",
+                            "max_step_fraction", "joint_limit_margin_rad")}
+        rate = rate_hz if rate_hz is not None else policy.manifest.control_hz
+        require_finite("rate_hz", rate, positive=True)
+        steps = max_steps if max_steps is not None else int(round(values.pop("episode_timeout_s") * rate))
+        values.pop("episode_timeout_s", None)
+        return cls(rate_hz=float(rate), max_steps=int(steps), epsilon=policy.epsilon,
+                   goal_hold_ticks=policy.goal_hold_ticks, **values)
+
+
+@dataclass
+class RunResult:
+    """How a run ended. ``compute_ms`` (steps,): per tick, reading the arm + policy + safety filter (the send is
+    not included: on the in-process simulator it steps the physics and renders); ``lateness_ms``: tick start delay."""
+
+    result: str
+    reason: str
+    steps: int
+    env_success: bool | None
+    auto_success: bool
+    final_distance: float | None
+    compute_ms: np.ndarray
+    lateness_ms: np.ndarray
+    missed_ticks: int
+    safety_counts: dict[str, int]
+    first_command_s: float | None
+    distances: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+    @property
+    def exit_code(self) -> int:
+        return RESULT_EXIT_CODES[self.result]
+
+    def summary(self) -> dict:
+        pct = lambda a, q: round(float(np.percentile(a, q)), 3) if len(a) else None  # noqa: E731
+        return {"result": self.result, "reason": self.reason, "exit_code": self.exit_code, "steps": self.steps,
+                "env_success": self.env_success, "auto_success": self.auto_success,
+                "final_distance": self.final_distance,
+                "step_ms_median": pct(self.compute_ms, 50), "step_ms_p99": pct(self.compute_ms, 99),
+                "lateness_ms_median": pct(self.lateness_ms, 50), "lateness_ms_p99": pct(self.lateness_ms, 99),
+                "missed_ticks": self.missed_ticks, "safety": self.safety_counts,
+                "first_command_s": None if self.first_command_s is None else round(self.first_command_s, 3)}
+
+
+class ControlLoop:
+    """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request."""
+
+    def __init__(self, arm: Arm, policy: Policy, cfg: LoopConfig, *, recorder: Recorder | None = None,
+                 stop: threading.Event | None = None, started_ns: int | None = None):
+        self.arm, self.policy, self.cfg, self.recorder = arm, policy, cfg, recorder
+        self.stop = stop or threading.Event()
+        self.started_ns = started_ns or time.monotonic_ns()
+        self.safety = SafetyFilter.for_robot(arm.robot, cfg.rate_hz, max_step_fraction=cfg.max_step_fraction,
+                                             joint_limit_margin_rad=cfg.joint_limit_margin_rad)
+
+    def run(self) -> RunResult:
+        cfg, arm, policy = self.cfg, self.arm, self.policy
+        arm.wait_ready(cfg.ready_timeout_s)
+        n = cfg.max_steps
+        compute_ms, lateness_ms, distances = np.zeros(n), np.zeros(n), np.zeros(n)
+        targets = np.zeros(arm.robot.n_joints)
+        hold = np.zeros(arm.robot.n_joints)
+        period_ns = int(round(1e9 / cfg.rate_hz))
+        obs_timeout_ns, stop_timeout_ns = int(cfg.obs_timeout_s * 1e9), int(cfg.stop_timeout_s * 1e9)
+        result, reason = "timeout", f"no goal within {n} steps"
+        missed, below, stale_since, first_command_ns, last_state = 0, 0, None, None, None
+        steps = 0
+        next_ns = time.monotonic_ns()
+        for step in range(n):
+            if not arm.lockstep:
+                wait_ns = next_ns - time.monotonic_ns()
+                if wait_ns > 0:
+                    time.sleep(wait_ns * 1e-9)
+                late_ns = time.monotonic_ns() - next_ns
+                if late_ns >= period_ns:  # skip the ticks we slept through instead of bursting
+                    skipped = late_ns // period_ns
+                    missed += int(skipped)
+                    next_ns += skipped * period_ns
+                    late_ns -= skipped * period_ns
+                lateness_ms[step] = late_ns * 1e-6
+            tick_start = time.perf_counter_ns()
+            next_ns += period_ns
+            if self.stop.is_set():
+                if last_state is not None:
+                    g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
+                    arm.send(hold, g)
+                result, reason = "interrupted", "stopped by the operator (Ctrl-C); the arm holds position"
+                break
+            if arm.estopped:
+                result, reason = "safety_stop", "e-stop raised; the arm holds position"
+                break
+            state, frame = arm.read_state(), arm.read_image()
+            now_ns = time.monotonic_ns()
+            if (state is None or frame is None or now_ns - state.stamp_ns > obs_timeout_ns
+                    or now_ns - frame.stamp_ns > obs_timeout_ns):
+                stale_since = stale_since if stale_since is not None else now_ns
+                self.safety.counts["stale_observation"] += 1
+                if last_state is not None:
+                    g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
+                    try:
+                        arm.send(hold, g)
+                    except ArmFault:
+                        pass
+                if now_ns - stale_since > stop_timeout_ns:
+                    result = "safety_stop"
+                    reason = (f"no fresh joint state and camera frame for {cfg.stop_timeout_s:g} s; the arm is "
+                              f"gone or stalled")
+                    steps = step
+                    break
+                steps = step + 1
+                continue
+            stale_since, last_state = None, state
+            out = policy.step(frame.image, state.joint_pos_rad, state.gripper)
+            flags_before = sum(self.safety.counts.values())
+            g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)
+            compute_ms[step] = (time.perf_counter_ns() - tick_start) * 1e-6
+            arm.send(targets, g)
+            if first_command_ns is None:
+                first_command_ns = time.monotonic_ns()
+            distances[step] = out.goal_distance
+            steps = step + 1
+            if self.recorder is not None:
+                self.recorder.record(step, (now_ns - self.started_ns) * 1e-9, state.joint_pos_rad, state.gripper,
+                                     targets, g, out.joint_targets_rad, out.gripper, out.goal_distance,
+                                     compute_ms[step], lateness_ms[step], int(sum(self.safety.counts.values())
+                                                                               != flags_before), frame.image)
+            if cfg.epsilon is not None:
+                below = below + 1 if out.goal_distance < cfg.epsilon else 0
+                if below >= cfg.goal_hold_ticks:
+                    result = "goal"
+                    reason = (f"latent distance {out.goal_distance:.3f} below epsilon {cfg.epsilon:.3f} for "
+                              f"{below} ticks")
+                    break
+        valid = compute_ms[:steps] > 0
+        return RunResult(
+            result=result, reason=reason, steps=steps, env_success=arm.env_success(), auto_success=result == "goal",
+            final_distance=float(distances[:steps][valid][-1]) if valid.any() else None,
+            compute_ms=compute_ms[:steps][valid], lateness_ms=lateness_ms[:steps], missed_ticks=missed,
+            safety_counts={k: self.safety.counts[k] for k in REASONS},
+            first_command_s=None if first_command_ns is None else (first_command_ns - self.started_ns) * 1e-9,
+            distances=distances[:steps][valid])

@@ -1,0 +1,210 @@
+"""Policy: a verified bundle run with onnxruntime + numpy, one control tick at a time (DESIGN §2, §5).
+
+    policy = Policy.from_bundle("models/pick_place_full")
+    policy.set_goal(goal_image)                     # z_goal; for per-goal variants also theta, once
+    out = policy.step(image, joint_pos_rad, gripper) # -> PolicyOutput(joint_targets_rad, gripper, goal_distance)
+
+Per step: encode the frame (z_t; z_(t-1) is cached), embed the normalised proprioception, theta from the
+hypernetwork (full variant) or the one computed at set_goal (G-variant, HyperZero), the target MLP in numpy, the
+action chunk blended by temporal ensembling, de-normalisation. Every array the step touches is allocated here,
+once; onnxruntime writes into them through IO bindings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+from hypergoal.manifest import BundleError, Manifest, read_manifest
+from hypergoal.robot import RobotDescription
+from hypergoal.runtime.sessions import DEFAULT_THREADS, open_session
+from hypergoal.runtime.target_mlp import TargetMLP
+
+
+class GoalImageError(BundleError):
+    """The goal (or camera) image does not fit the bundle (exit code 1)."""
+
+
+@dataclass
+class PolicyOutput:
+    """One tick's result: joint targets (J,) [rad], gripper opening [0, 1], latent distance to the goal. The arrays
+    are the policy's own buffers, overwritten by the next step."""
+
+    joint_targets_rad: np.ndarray
+    gripper: float
+    goal_distance: float
+
+
+class _Graph:
+    """One session with preallocated, bound inputs and outputs (batch 1)."""
+
+    def __init__(self, session: ort.InferenceSession, inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray]):
+        self.session = session
+        self.inputs, self.outputs = inputs, outputs
+        self.binding = session.io_binding()
+        for name, array in inputs.items():
+            self.binding.bind_ortvalue_input(name, ort.OrtValue.ortvalue_from_numpy(array))
+        for name, array in outputs.items():
+            self.binding.bind_ortvalue_output(name, ort.OrtValue.ortvalue_from_numpy(array))
+
+    def run(self) -> None:
+        self.session.run_with_iobinding(self.binding)
+
+
+class Policy:
+    """A bundle ready to act. Not thread-safe: one control loop owns it."""
+
+    def __init__(self, manifest: Manifest, threads: int = DEFAULT_THREADS):
+        self.manifest = manifest
+        m = manifest.raw
+        self.variant = manifest.variant
+        self.conditioning = manifest.conditioning
+        z_dim, e_dim, s_dim = manifest.latent_dim, int(m["proprio"]["embed_dim"]), int(m["proprio"]["dim"])
+        self.chunk, self.action_dim = manifest.chunk, manifest.action_dim
+        self.image_shape = manifest.image_shape
+        self.joints = len(m["robot"]["joint_names"])
+        self.proprio_mean, self.proprio_std = manifest.vector("proprio", "mean"), manifest.vector("proprio", "std")
+        self.action_mean, self.action_std = manifest.vector("action", "mean"), manifest.vector("action", "std")
+        self.ensemble_decay = float(m["action"]["ensemble_decay"])
+        self.epsilon = None if m["goal"]["epsilon"] is None else float(m["goal"]["epsilon"])
+        self.goal_hold_ticks = int(m["goal"]["hold_ticks"])
+
+        f32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731
+        self._image = np.zeros((1, *self.image_shape), np.uint8)
+        self._z = f32(1, z_dim)
+        self._z_prev, self._z_goal = f32(1, z_dim), f32(1, z_dim)
+        self._s_norm, self._p = f32(1, s_dim), f32(1, e_dim)
+        self._p_prev = f32(1, e_dim)
+        self._encoder = _Graph(open_session(manifest.graph_path("encoder"), threads),
+                               {"image": self._image}, {"latent": self._z})
+        self._proprio = _Graph(open_session(manifest.graph_path("proprio"), threads),
+                               {"proprio_norm": self._s_norm}, {"proprio_embed": self._p})
+        out_dim = self.chunk * self.action_dim
+        if self.conditioning == "none":
+            self._action_norm = f32(1, out_dim)
+            self._head = _Graph(open_session(manifest.graph_path("policy"), threads),
+                                {"latent_prev": self._z_prev, "latent_current": self._z, "latent_goal": self._z_goal,
+                                 "proprio_embed_prev": self._p_prev, "proprio_embed": self._p},
+                                {"action_norm": self._action_norm})
+        else:
+            layout = manifest.theta_layout
+            if layout.dims[-1] != out_dim:
+                raise BundleError(f"the manifest's theta layout ends in {layout.dims[-1]} outputs, not chunk x action "
+                                  f"= {out_dim}; re-export the bundle.")
+            self._theta = f32(1, layout.size)
+            self._mlp = TargetMLP(layout)
+            self._x = f32(layout.dims[0])
+            z, e = z_dim, e_dim
+            self._x_parts = (self._x[:z], self._x[z:2 * z], self._x[2 * z:2 * z + e], self._x[2 * z + e:])
+            if self.conditioning == "per_step":
+                self._head = _Graph(open_session(manifest.graph_path("hypernet"), threads),
+                                    {"latent_current": self._z, "latent_goal": self._z_goal}, {"theta": self._theta})
+            else:
+                self._head = _Graph(open_session(manifest.graph_path("hypernet_goal"), threads),
+                                    {"latent_goal": self._z_goal}, {"theta": self._theta})
+        # temporal ensembling: predictions made at the last `chunk` ticks, row r = tick (tick mod chunk)
+        self._pending = f32(self.chunk, self.chunk, self.action_dim)
+        self._weights = np.exp(-self.ensemble_decay * np.arange(self.chunk, dtype=np.float32))
+        self._blend, self._acc = f32(self.action_dim), f32(self.action_dim)
+        self._action = f32(self.action_dim)
+        self.theta_computations = 0  # how many times theta was computed (the G-variant: once per goal)
+        self._goal_set = False
+        self.reset()
+
+    @classmethod
+    def from_bundle(cls, folder: Path | str, threads: int = DEFAULT_THREADS) -> Policy:
+        """Verify the manifest and every file's sha256, then open the sessions (``threads`` intra-op threads)."""
+        return cls(read_manifest(folder), threads)
+
+    def check_arm(self, robot: RobotDescription) -> None:
+        """Refuse an arm whose joints are not the ones this bundle was exported for."""
+        names = tuple(self.manifest.raw["robot"]["joint_names"])
+        if len(names) != robot.n_joints:
+            raise BundleError(f"the bundle drives {len(names)} joints but the {robot.name} arm has "
+                              f"{robot.n_joints}; use a bundle exported for this arm.")
+        if names != robot.joint_names:
+            raise BundleError(f"the bundle's joints {list(names)} are not the {robot.name} arm's "
+                              f"{list(robot.joint_names)}; use a bundle exported for this arm.")
+
+    def _check_image(self, image: np.ndarray, what: str) -> None:
+        if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.shape == self.image_shape):
+            shape = getattr(image, "shape", None)
+            raise GoalImageError(f"the {what} is {shape} {getattr(image, 'dtype', type(image).__name__)}, but the "
+                                 f"bundle expects {self.image_shape} uint8 RGB from the arm's camera; make it with "
+                                 f"the same camera (it is rejected, not resized, so the framing cannot silently "
+                                 f"change).")
+
+    def encode(self, image: np.ndarray) -> np.ndarray:
+        """z (1, Z) of one (H, W, 3) uint8 frame, in the policy's own buffer."""
+        np.copyto(self._image[0], image)
+        self._encoder.run()
+        return self._z
+
+    def set_goal(self, image: np.ndarray) -> None:
+        """Encode the goal image; per-goal variants compute theta here, once. Resets the episode state."""
+        self._check_image(image, "goal image")
+        np.copyto(self._z_goal, self.encode(image))
+        if self.conditioning == "per_goal":
+            self._head.run()
+            self.theta_computations += 1
+        self._goal_set = True
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame and pending action chunks (a new episode with the same goal)."""
+        self._tick = 0
+        self._has_prev = False
+
+    def step(self, image: np.ndarray, joint_pos_rad: np.ndarray, gripper: float) -> PolicyOutput:
+        """One tick from the newest frame (H, W, 3) uint8, joint positions (J,) [rad] and gripper opening."""
+        if not self._goal_set:
+            raise RuntimeError("Policy.set_goal(image) must be called before step().")
+        self._check_image(image, "camera frame")
+        self.encode(image)
+        s = self._s_norm[0]
+        s[: self.joints] = joint_pos_rad
+        s[self.joints] = gripper
+        s -= self.proprio_mean
+        s /= self.proprio_std
+        self._proprio.run()
+        if not self._has_prev:  # first tick: the context frame t-1 is the current one
+            np.copyto(self._z_prev, self._z)
+            np.copyto(self._p_prev, self._p)
+        if self.conditioning == "none":
+            self._head.run()
+            chunk = self._action_norm[0]
+        else:
+            if self.conditioning == "per_step":
+                self._head.run()
+                self.theta_computations += 1
+            x_prev, x_cur, p_prev, p_cur = self._x_parts
+            np.copyto(x_prev, self._z_prev[0])
+            np.copyto(x_cur, self._z[0])
+            np.copyto(p_prev, self._p_prev[0])
+            np.copyto(p_cur, self._p[0])
+            chunk = self._mlp(self._theta[0], self._x)
+        action = self._ensemble(chunk.reshape(self.chunk, self.action_dim))
+        distance = float(np.sqrt(np.sum(np.square(self._z - self._z_goal))))
+        np.copyto(self._z_prev, self._z)
+        np.copyto(self._p_prev, self._p)
+        self._has_prev = True
+        return PolicyOutput(action[: self.joints], float(action[self.joints]), distance)
+
+    def _ensemble(self, chunk: np.ndarray) -> np.ndarray:
+        """Blend this tick's chunk (k, A) with the still-pending predictions of the last k-1 ticks, de-normalise."""
+        k, t = self.chunk, self._tick
+        np.copyto(self._pending[t % k], chunk)
+        self._acc.fill(0.0)
+        total = 0.0
+        for age in range(min(t + 1, k)):  # the chunk predicted `age` ticks ago, its entry for this tick
+            w = self._weights[age]
+            self._acc += w * self._pending[(t - age) % k, age]
+            total += w
+        self._tick += 1
+        np.multiply(self._acc, 1.0 / total, out=self._blend)
+        np.multiply(self._blend, self.action_std, out=self._action)
+        self._action += self.action_mean
+        return self._action
