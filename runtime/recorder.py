@@ -83,7 +83,7 @@ class Recorder:
             if i is None:
                 return
             row = self._floats[i]
-            values = [str(int(self._ints[i, 0]))] + [f"{v:.6g}" for v in row[:-1]] + [str(int(row[-1]))]
+            values = [str(int(self._ints[i, 0]))] + [f"{v:.9g}" for v in row[:-1]] + [str(int(row[-1]))]
             self._csv.write(",".join(values) + "\n")
             self._csv.flush()
             self._raw.write(self._frames[i].tobytes())

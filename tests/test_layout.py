@@ -54,7 +54,11 @@ def test_sim_bridge_never_imports_torch():
 def test_runtime_and_drivers_import_neither_torch_nor_mujoco():
     for folder in ("runtime", "drivers", "hypergoal"):
         assert not {"torch", "mujoco"} & _imports(ROOT / folder), folder
-    code = ("import sys, hypergoal.runtime, hypergoal.drivers, hypergoal.robot, hypergoal.config;"
+    code = ("import sys, pkgutil, importlib, hypergoal.runtime, hypergoal.drivers, hypergoal.robot, hypergoal.config;"
+            "mods = [m.name for p in (hypergoal.runtime, hypergoal.drivers) "
+            "for m in pkgutil.iter_modules(p.__path__, p.__name__ + '.')];"
+            "[importlib.import_module(m) for m in mods];"
+            "assert len(mods) >= 8, mods;"
             "bad = {'torch', 'mujoco'} & set(sys.modules); print(sorted(bad)); sys.exit(1 if bad else 0)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
