@@ -32,22 +32,26 @@ class ArmFault(HypergoalError):
 
 @dataclass(frozen=True)
 class ArmState:
-    """Joint feedback: positions (J,) [rad], gripper opening [0, 1], when it arrived [ns, monotonic], and the
-    sender's sequence number (0 where the transport has none)."""
+    """Joint feedback: positions (J,) [rad], gripper opening [0, 1], when it arrived [ns, monotonic], the
+    sender's sequence number (0 where the transport has none) and the sender's own monotonic stamp [ns] (0 where
+    the transport has none; comparable with ``stamp_ns`` only when both processes run on one host)."""
 
     joint_pos_rad: np.ndarray
     gripper: float
     stamp_ns: int
     seq: int = 0
+    source_stamp_ns: int = 0
 
 
 @dataclass(frozen=True)
 class CameraFrame:
-    """One camera image (H, W, 3) uint8 RGB, when it arrived [ns, monotonic], the sender's sequence number."""
+    """One camera image (H, W, 3) uint8 RGB, when it arrived [ns, monotonic], the sender's sequence number and
+    the sender's capture stamp [ns, monotonic] (0 where unknown; see :class:`ArmState`)."""
 
     image: np.ndarray
     stamp_ns: int
     seq: int = 0
+    source_stamp_ns: int = 0
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,12 @@ class Arm(abc.ABC):
     def estopped(self) -> bool:
         """Whether an e-stop was raised, by this process or another."""
         return False
+
+    @property
+    def link_alive(self) -> bool:
+        """Whether the arm side is reachable now (its liveliness token or heartbeat); an in-process arm always is.
+        Informational: the runtime judges staleness from ``stamp_ns``."""
+        return True
 
     def env_success(self) -> bool | None:
         """The task's own success signal where the arm is simulated; None on a real arm."""

@@ -23,7 +23,7 @@ joint_values = st.floats(-6.0, 6.0, allow_nan=False)
 gripper_values = st.floats(0.0, 1.0, allow_nan=False)
 
 
-# -- Zenoh payloads --------------------------------------------------------------------------------------------------
+# -- Zenoh payloads ----------------------------------------------------------------------------------------------------
 def test_header_bytes_follow_the_spec():
     payload = w.encode_header(w.Kind.JOINT_STATE, source=0xA1B2C3D4, seq=7, stamp_ns=123456789, flags=0b0101)
     assert payload == (b"HGOL" + bytes([1, 1]) + struct.pack("<H", 5) + struct.pack("<I", 0xA1B2C3D4)
@@ -134,7 +134,7 @@ def test_robot_ids_must_be_one_key_chunk():
             w.ZenohKeys(bad)
 
 
-# -- sequence numbers ------------------------------------------------------------------------------------------------
+# -- sequence numbers --------------------------------------------------------------------------------------------------
 def test_seq_tracker_counts_gaps_reorders_and_wraps():
     t = w.SeqTracker(bits=16)
     assert [t.feed(s) for s in (65533, 65534, 65535, 0, 1)] == [0, 0, 0, 0, 0]

@@ -1,0 +1,206 @@
+"""CanArm: joint state and commands on a CAN bus (python-can), frames from Zenoh or a local OpenCV camera.
+
+A reader thread owns the bus: it opens it (for socketcand only once the endpoint accepts connections, so a client
+started before the arm waits instead of failing), sends the host heartbeat and ENABLE, decodes every frame,
+assembles feedback groups into states, and notes the arm's heartbeat and e-stops. When no arm heartbeat arrived for
+three periods the link counts as lost; a socketcand connection is then closed and opened again once the endpoint is
+back. ``send`` only encodes and writes five frames.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import can
+import numpy as np
+
+from hypergoal.can_wire import (
+    GRIPPER_LSB, JOINT_LSB_RAD, Estop, Group, GroupAssembler, Heartbeat, decode_frame, encode_enable_frame,
+    encode_estop_frame, encode_group, encode_heartbeat_frame,
+)
+from hypergoal.drivers.arm import ArmError, SentCommand
+from hypergoal.drivers.arm_config import ArmConfig, CanBus, require
+from hypergoal.drivers.camera import OpenCVCamera
+from hypergoal.drivers.remote import RemoteArm
+from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query
+from hypergoal.wire import WireError, ZenohKeys
+
+#: heartbeats the arm may miss before the link counts as lost
+MISSED_HEARTBEATS = 3
+#: how long a socketcand endpoint probe may take [s]
+PROBE_TIMEOUT_S = 0.2
+
+
+def open_bus(bus: CanBus) -> can.BusABC | None:
+    """Open the configured python-can bus; None while a socketcand endpoint refuses connections."""
+    if bus.interface != "socketcand":
+        try:
+            return can.Bus(interface=bus.interface, channel=bus.channel)
+        except (can.CanError, OSError, ValueError) as err:
+            raise ArmError(f"the CAN bus {bus.interface}/{bus.channel} could not be opened ({err}); check "
+                           f"can.interface and can.channel in the arm config and that the interface is up.") from err
+    try:
+        # python-can's socketcand client retries a refused connection in a busy loop for 10 s: probe first
+        socket.create_connection((bus.host, bus.port), timeout=PROBE_TIMEOUT_S).close()
+    except OSError:
+        return None
+    try:
+        # tcp_tune sets TCP_NODELAY (without it every frame waits for delayed ACKs: ~40 ms round trips)
+        return can.Bus(interface="socketcand", channel=bus.channel, host=bus.host, port=bus.port, tcp_tune=True)
+    except (can.CanError, OSError, TimeoutError):
+        return None
+
+
+class CanArm(RemoteArm):
+    """The Arm interface over CAN (config: ``config/robots/can.yaml``)."""
+
+    def __init__(self, config: ArmConfig, camera_factory: Callable[[Any], Any] | None = None):
+        super().__init__(config)
+        require(config, "can", "heartbeat_period_s")
+        if config.camera.source == "zenoh":
+            require(config, "zenoh")
+        self.keys = ZenohKeys(config.robot_id)
+        self._camera_factory = camera_factory
+        self._feedback = GroupAssembler(Group.FEEDBACK, self.robot.n_joints)
+        self._bus: can.BusABC | None = None
+        self._bus_lock = threading.Lock()
+        self._session = None
+        self._reader: threading.Thread | None = None
+        self._closing = threading.Event()
+        self._last_heartbeat_s = -float("inf")
+        self._heartbeats_sent = 0
+
+    def connect(self) -> None:
+        if self._reader is not None:
+            return
+        if self.config.camera.source == "zenoh":
+            self._session = open_session(self.config.zenoh)
+            self._camera = ZenohCamera(self._session, self.keys.camera_image(self.config.camera.name), self.drops)
+        else:
+            factory = self._camera_factory or OpenCVCamera
+            self._camera = factory(self.config.camera).start()
+        self._closing.clear()
+        self._reader = threading.Thread(target=self._read_loop, name="can-reader", daemon=True)
+        self._reader.start()
+
+    # -- the reader thread ------------------------------------------------------------------------------------------
+    def _read_loop(self) -> None:
+        period = self.config.heartbeat_period_s
+        backoff = self.config.zenoh.retry_init_ms / 1000 if self.config.zenoh else period / 2
+        next_heartbeat = 0.0
+        while not self._closing.is_set():
+            if self._bus is None:
+                bus = open_bus(self.config.can)
+                if bus is None:
+                    self._closing.wait(backoff)
+                    continue
+                with self._bus_lock:
+                    self._bus = bus
+                self._write([encode_heartbeat_frame(False, self._heartbeats_sent), encode_enable_frame(True)])
+                self._last_heartbeat_s = time.monotonic()  # the arm gets three periods to answer
+            now = time.monotonic()
+            if now >= next_heartbeat:
+                self._heartbeats_sent += 1
+                self._write([encode_heartbeat_frame(False, self._heartbeats_sent)])
+                next_heartbeat = now + period
+            if now - self._last_heartbeat_s > MISSED_HEARTBEATS * period and self.config.can.interface == "socketcand":
+                self._drop_bus()
+                continue
+            try:
+                message = self._bus.recv(timeout=period / 2)
+            except (can.CanError, OSError, ValueError):
+                self._drop_bus()
+                continue
+            if message is not None:
+                self._on_message(message)
+
+    def _on_message(self, message: can.Message) -> None:
+        if message.is_error_frame or message.is_remote_frame:
+            self.drops.count("error_frame")
+            return
+        try:
+            decoded = decode_frame(message.arbitration_id, bytes(message.data), extended=message.is_extended_id)
+            group = self._feedback.feed(decoded)
+        except WireError as err:
+            self.drops.count(err.reason)
+            return
+        if isinstance(decoded, Estop):
+            self._estop_seen = True
+        elif isinstance(decoded, Heartbeat) and decoded.from_arm:
+            self._last_heartbeat_s = time.monotonic()
+        elif group is not None:
+            self._on_state(group.joints_rad, group.gripper, group.seq, group.flags, 0)
+
+    def _drop_bus(self) -> None:
+        with self._bus_lock:
+            bus, self._bus = self._bus, None
+        if bus is not None:
+            bus.shutdown()
+        self._last_heartbeat_s = -float("inf")
+
+    def _write(self, frames: list[tuple[int, bytes]]) -> bool:
+        """Send ``frames`` in order; False (and the bus is reopened by the reader) when the bus is gone."""
+        with self._bus_lock:
+            if self._bus is None:
+                return False
+            try:
+                for can_id, data in frames:
+                    self._bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+                return True
+            except (can.CanError, OSError):
+                return False
+
+    # -- the Arm interface ------------------------------------------------------------------------------------------
+    @property
+    def link_alive(self) -> bool:
+        return time.monotonic() - self._last_heartbeat_s <= MISSED_HEARTBEATS * self.config.heartbeat_period_s
+
+    def _link_conditions(self) -> dict[str, Callable[[], bool]]:
+        if self._reader is None:
+            raise ArmError("CanArm.connect() must be called before waiting for the arm.")
+        return {f"the CAN bus {self.config.can.interface}/{self.config.can.channel}": lambda: self._bus is not None,
+                "the arm's heartbeat": lambda: self.link_alive}
+
+    def _hint(self) -> str:
+        where = (f"socketcand at {self.config.can.host}:{self.config.can.port}"
+                 if self.config.can.interface == "socketcand" else f"{self.config.can.channel}")
+        return f"start it (hypergoal-bridge --transport can) or check the bus ({where}) in {self.config.path}"
+
+    def send(self, joint_targets_rad: np.ndarray, gripper: float) -> SentCommand:
+        targets, gripper = self._check_command(joint_targets_rad, gripper)
+        self._write(encode_group(Group.COMMAND, targets, gripper, self._seq))
+        sent = np.rint(targets / JOINT_LSB_RAD) * JOINT_LSB_RAD
+        return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq)
+
+    def estop(self) -> None:
+        self._estop_seen = True
+        self._write([encode_estop_frame()])
+
+    def control(self, name: str, message: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Query ``ctl/<name>`` over Zenoh (needs camera.source: zenoh); returns the arm's JSON reply."""
+        if self._session is None:
+            raise ArmError("ctl/* queries need the arm's Zenoh node: connect() first, with camera.source: zenoh.")
+        return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops)
+
+    def reset_scene(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
+        """Simulated arms: start a new episode (clears the e-stop); returns the arm's reply."""
+        reply = self.control("reset", {"task": task, "difficulty": difficulty, "seed": seed})
+        self.clear_estop()
+        return reply
+
+    def close(self) -> None:
+        if self._reader is None:
+            return
+        self._closing.set()
+        self._reader.join(timeout=2.0)
+        self._reader = None
+        self._drop_bus()
+        if self._camera is not None:
+            self._camera.close()
+        if self._session is not None:
+            self._session.close()
+            self._session = None

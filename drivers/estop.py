@@ -1,0 +1,58 @@
+"""hypergoal-estop: e-stop an arm from any process, and wait until the arm confirms it.
+
+    hypergoal-estop [--robot zenoh|can|YAML] [--timeout S]
+
+Exit codes: 0 the arm reports itself e-stopped; 1 bad config; 4 the arm could not be reached or did not confirm
+(stop it by other means).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from hypergoal.cli_util import EXIT_OK, run_cli
+from hypergoal.drivers.arm import ArmFault
+from hypergoal.drivers.registry import open_arm
+from hypergoal.drivers.remote import RemoteArm
+from hypergoal.errors import ConfigError, HypergoalError
+
+
+def send_estop(robot: str, timeout_s: float | None = None) -> str:
+    """E-stop the arm of config ``robot`` (a name or YAML path); ArmFault unless it confirms within ``timeout_s``
+    (default: the config's ``ready_timeout_s``). Returns the arm's robot id."""
+    arm = open_arm(robot)
+    if not isinstance(arm, RemoteArm):
+        raise ConfigError(f"arm {robot!r} runs inside another process's runtime; stop that process instead.")
+    timeout_s = timeout_s or arm.config.ready_timeout_s
+    arm.connect()
+    try:
+        try:
+            arm.wait_link(timeout_s)
+        except HypergoalError as err:
+            raise ArmFault(f"the e-stop could not be delivered: {err}") from err
+        arm.estop()
+        if not arm.wait_estop_confirmed(timeout_s):
+            raise ArmFault(f"the e-stop was sent but arm {arm.config.robot_id!r} did not confirm it within "
+                           f"{timeout_s:g} s; stop the arm by other means.")
+    finally:
+        arm.close()
+    return arm.config.robot_id
+
+
+def _main(argv: list[str] | None) -> int:
+    p = argparse.ArgumentParser(prog="hypergoal-estop", description="E-stop an arm and wait for its confirmation.")
+    p.add_argument("--robot", default="zenoh", help="arm config name or YAML path (default zenoh)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="seconds to wait for the arm (default: the config's ready_timeout_s)")
+    args = p.parse_args(argv)
+    robot_id = send_estop(args.robot, args.timeout)
+    print(f"arm {robot_id} is e-stopped; reset it (ctl/reset) before moving it again.")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

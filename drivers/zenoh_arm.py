@@ -1,0 +1,141 @@
+"""ZenohArm: an arm that speaks docs/protocol.md over Zenoh (the bridge's simulated arm, or a real arm's node).
+
+Subscribes ``state/joints``, ``camera/<name>/image`` and ``cmd/estop``; publishes ``cmd/joints`` and ``cmd/estop``;
+watches the arm's liveliness token. ``wait_ready`` returns only when the token is up, both publishers match the
+arm's subscribers (Zenoh drops what is published before a route exists, so a command sent after that is not lost),
+a state and a frame have arrived, and ``ctl/info`` names the joints of this arm's robot description.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from hypergoal.drivers.arm import ArmError, SentCommand
+from hypergoal.drivers.arm_config import ArmConfig, require
+from hypergoal.drivers.remote import RemoteArm
+from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query, source_id
+from hypergoal.wire import Kind, WireError, ZenohKeys, decode_estop, decode_joints, encode_estop, encode_joints
+
+
+class ZenohArm(RemoteArm):
+    """The Arm interface over Zenoh (config: ``config/robots/zenoh.yaml``)."""
+
+    def __init__(self, config: ArmConfig):
+        super().__init__(config)
+        require(config, "zenoh")
+        self.keys = ZenohKeys(config.robot_id)
+        self.source = source_id()
+        self._session: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self._cmd_pub: zenoh.Publisher | None = None
+        self._estop_pub: zenoh.Publisher | None = None
+        self._arm_alive = False
+        self._estop_seq = 0
+        self.info: dict[str, Any] | None = None
+
+    def connect(self) -> None:
+        if self._session is not None:
+            return
+        self._session = session = open_session(self.config.zenoh)
+        realtime = {"congestion_control": zenoh.CongestionControl.BLOCK, "priority": zenoh.Priority.REAL_TIME,
+                    "express": True}
+        self._cmd_pub = session.declare_publisher(self.keys.cmd_joints, **realtime)
+        self._estop_pub = session.declare_publisher(self.keys.cmd_estop, **realtime)
+        self._declared = [
+            self._cmd_pub, self._estop_pub,
+            session.declare_subscriber(self.keys.state_joints, self._on_state_sample),
+            session.declare_subscriber(self.keys.cmd_estop, self._on_estop_sample),
+            session.liveliness().declare_subscriber(self.keys.alive_arm, self._on_alive, history=True),
+            session.liveliness().declare_token(self.keys.alive_client(str(session.zid()))),
+        ]
+        self._camera = ZenohCamera(session, self.keys.camera_image(self.config.camera.name), self.drops)
+
+    # -- receive (Zenoh's threads) ----------------------------------------------------------------------------------
+    def _on_state_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            header, joints, gripper = decode_joints(sample.payload.to_bytes(), Kind.JOINT_STATE, self.robot.n_joints)
+        except WireError as err:
+            self.drops.count(err.reason)
+            return
+        self._on_state(joints, gripper, header.seq, header.flags, header.stamp_ns)
+
+    def _on_estop_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            decode_estop(sample.payload.to_bytes())
+        except WireError as err:
+            self.drops.count(err.reason)
+        self._estop_seen = True  # an e-stop key carrying garbage is still an e-stop
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        self._arm_alive = sample.kind == zenoh.SampleKind.PUT
+
+    @property
+    def link_alive(self) -> bool:
+        return self._arm_alive
+
+    # -- readiness --------------------------------------------------------------------------------------------------
+    def _link_conditions(self) -> dict[str, Callable[[], bool]]:
+        if self._session is None:
+            raise ArmError("ZenohArm.connect() must be called before waiting for the arm.")
+        return {f"liveliness token {self.keys.alive_arm}": lambda: self._arm_alive,
+                f"a route for {self.keys.cmd_joints}": lambda: self._cmd_pub.matching_status.matching,
+                f"a route for {self.keys.cmd_estop}": lambda: self._estop_pub.matching_status.matching}
+
+    def _hint(self) -> str:
+        return (f"start it (hypergoal-bridge --transport zenoh) or check zenoh.endpoint "
+                f"{self.config.zenoh.endpoint} in {self.config.path}")
+
+    def wait_ready(self, timeout_s: float | None = None) -> None:
+        super().wait_ready(timeout_s)
+        self.info = self.control("info")
+        names = tuple(self.info.get("joint_names", ()))
+        if names != self.robot.joint_names:
+            raise ArmError(f"arm {self.config.robot_id!r} reports the joints {list(names)}, but the robot description "
+                           f"{self.robot.name} has {list(self.robot.joint_names)}; point the arm config's description "
+                           f"at the right robot.")
+
+    # -- commands ---------------------------------------------------------------------------------------------------
+    def send(self, joint_targets_rad: np.ndarray, gripper: float) -> SentCommand:
+        targets, gripper = self._check_command(joint_targets_rad, gripper)
+        payload = encode_joints(Kind.JOINT_COMMAND, targets, gripper, source=self.source, seq=self._seq,
+                                stamp_ns=time.monotonic_ns())
+        if self._cmd_pub is not None:
+            self._cmd_pub.put(payload)
+        sent = targets.astype(np.float32).astype(np.float64)
+        return SentCommand(sent, float(np.float32(gripper)), self._seq)
+
+    def estop(self) -> None:
+        self._estop_seen = True
+        if self._estop_pub is not None:
+            self._estop_seq += 1
+            self._estop_pub.put(encode_estop(source=self.source, seq=self._estop_seq, stamp_ns=time.monotonic_ns()))
+
+    # -- ctl/* ------------------------------------------------------------------------------------------------------
+    def control(self, name: str, message: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Query ``ctl/<name>`` (info, reset, success, stats) and return the arm's JSON reply."""
+        if self._session is None:
+            raise ArmError("ZenohArm.connect() must be called before querying the arm.")
+        return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops)
+
+    def reset_scene(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
+        """Simulated arms: start a new episode (clears the e-stop); returns the arm's reply."""
+        reply = self.control("reset", {"task": task, "difficulty": difficulty, "seed": seed})
+        self.clear_estop()
+        return reply
+
+    def close(self) -> None:
+        if self._session is None:
+            return
+        if self._camera is not None:
+            self._camera.close()
+        for entity in reversed(self._declared):
+            entity.undeclare()
+        self._declared = []
+        self._session.close()
+        self._session = self._cmd_pub = self._estop_pub = None
+        self._arm_alive = False

@@ -1,0 +1,212 @@
+"""hypergoal-bridge: the simulated arm as a separate process, speaking docs/protocol.md like a real arm.
+
+    hypergoal-bridge --transport zenoh|can [--robot-id ID] [--task T --difficulty D --seed S] [--config YAML]
+
+Each control tick (``control_hz`` of config/sim.yaml, in real time) it applies the newest command — or holds
+position (command watchdog, disabled, e-stopped) — advances the simulator one control period, and publishes the
+joint state and the camera frame. Joints travel over Zenoh or over CAN (a socketcand endpoint on loopback); the
+camera, ``ctl/*`` and liveliness always over Zenoh. The endpoints, robot id and timeouts come from the arm config
+(``config/robots/<transport>.yaml``), the same file the runtime reads. Exit codes: 0 stopped by SIGINT/SIGTERM,
+1 bad setup, 4 the simulator faulted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+from typing import Any
+
+from hypergoal.cli_util import EXIT_OK, run_cli
+from hypergoal.config import load_sim_config
+from hypergoal.drivers.arm_config import ArmConfig, load_arm_config, require
+from hypergoal.errors import ConfigError, HypergoalError
+from hypergoal.sim_bridge.command_gate import CommandGate
+from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS, check_difficulty
+from hypergoal.wire import PROTOCOL_VERSION, DropCounter, StateFlag, ZenohKeys
+
+TRANSPORTS = ("zenoh", "can")
+#: a status line is logged at most this often [s], and only when a count changed
+STATUS_PERIOD_S = 5.0
+log = logging.getLogger("hypergoal.bridge")
+
+
+class BridgeFault(HypergoalError):
+    """The simulator failed while running (exit code 4)."""
+
+    exit_code = 4
+
+
+class Bridge:
+    """SimArm + CommandGate + the transports, run at the control rate by :meth:`run`."""
+
+    def __init__(self, config: ArmConfig, transport: str, scene: tuple[str, str, int]):
+        from hypergoal.sim_bridge.sim_arm import SimArm
+
+        require(config, "zenoh", "camera", "command_timeout_s")
+        if transport == "can":
+            require(config, "can", "heartbeat_period_s")
+        self.config, self.transport = config, transport
+        self.sim_config = load_sim_config()
+        self.sim = SimArm(sim_config=self.sim_config, robot=config.robot)
+        self.scene = scene
+        self.gate = CommandGate(config.command_timeout_s)
+        self.drops = DropCounter()
+        self.ticks = self.overruns = 0
+        self._reset(*scene)
+        self.keys = ZenohKeys(config.robot_id)
+        self.can = None
+        if transport == "can":
+            from hypergoal.sim_bridge.can_node import CanNode
+
+            bus = config.can
+            if bus.interface != "socketcand":
+                raise ConfigError(f"the bridge serves a socketcand endpoint; set can.interface: socketcand in "
+                                  f"{config.path} (got {bus.interface}).")
+            self.can = CanNode(bus.host, bus.port, bus.channel, config.robot.n_joints, self.gate,
+                               config.heartbeat_period_s, self.drops, log.info).start()
+        from hypergoal.sim_bridge.zenoh_node import ZenohNode
+
+        try:
+            self.zenoh = ZenohNode(config.zenoh, self.keys, self.sim_config.camera.name, config.robot.n_joints,
+                                   self.gate, self.drops, log.info, joints=transport == "zenoh")
+        except HypergoalError:
+            if self.can is not None:
+                self.can.close()
+            raise
+
+    def _reset(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
+        if task not in TASKS:
+            raise ConfigError(f"unknown task {task!r}; tasks are: {', '.join(TASKS)}.")
+        check_difficulty(difficulty)
+        obs = self.sim.reset(task, difficulty, int(seed), render=False)
+        self.gate.reset(obs.gripper)
+        self.scene = (task, difficulty, int(seed))
+        return {"task": task, "difficulty": difficulty, "seed": int(seed)}
+
+    # -- ctl/* ---------------------------------------------------------------------------------------------------------
+    def info(self) -> dict[str, Any]:
+        robot, cam = self.config.robot, self.sim_config.camera
+        return {"protocol_version": PROTOCOL_VERSION, "robot_id": self.config.robot_id, "robot": robot.name,
+                "joint_names": list(robot.joint_names), "joint_lower_rad": robot.joint_lower_rad.tolist(),
+                "joint_upper_rad": robot.joint_upper_rad.tolist(),
+                "joint_velocity_max_rad_s": robot.joint_velocity_max_rad_s.tolist(),
+                "gripper_width_max_m": robot.gripper_width_max_m,
+                "cameras": [{"name": cam.name, "height_px": cam.height_px, "width_px": cam.width_px, "channels": 3}],
+                "control_hz": self.sim_config.control_hz, "command_timeout_s": self.config.command_timeout_s,
+                "transport": self.transport, "simulated": True}
+
+    def stats(self, parameters: dict[str, str]) -> dict[str, Any]:
+        stats = {**self.gate.stats(), "ticks": self.ticks, "overruns": self.overruns, "dropped": self.drops.as_dict(),
+                 "task": self.scene[0], "difficulty": self.scene[1], "seed": self.scene[2]}
+        if "arrivals" in parameters:
+            stats["arrivals"] = list(self.gate.arrivals)
+        return stats
+
+    def _query(self, name: str, message: dict[str, Any], parameters: dict[str, str]) -> dict[str, Any]:
+        if name == "info":
+            return self.info()
+        if name == "success":
+            return {"success": bool(self.sim.success())}
+        if name == "stats":
+            return self.stats(parameters)
+        task, difficulty, seed = self.scene
+        try:
+            scene = self._reset(str(message.get("task", task)), str(message.get("difficulty", difficulty)),
+                                int(message.get("seed", seed)))
+        except (TypeError, ValueError):
+            raise ConfigError(f"ctl/reset needs seed as an integer, got {message.get('seed')!r}.") from None
+        log.info(f"reset to {scene['task']} {scene['difficulty']} seed {scene['seed']}")
+        return {"ok": True, **scene}
+
+    # -- the loop ------------------------------------------------------------------------------------------------------
+    def tick(self) -> None:
+        self.zenoh.answer_queries(self._query)
+        targets, gripper, flags = self.gate.decide(time.monotonic_ns(), self.sim.joint_pos_rad())
+        self.sim.apply(targets, gripper)
+        obs = self.sim.observe()
+        flags |= StateFlag.SIMULATED | (StateFlag.SUCCESS if self.sim.success() else 0)
+        self.ticks += 1
+        stamp_ns = time.monotonic_ns()
+        if self.can is not None:
+            self.can.publish(obs.joint_pos_rad, obs.gripper, self.ticks, flags, stamp_ns)
+        self.zenoh.publish(obs.joint_pos_rad, obs.gripper, obs.image, self.ticks, flags, stamp_ns)
+
+    def run(self, stop: threading.Event) -> None:
+        """Tick at the control rate until ``stop`` is set."""
+        period_ns = round(1e9 / self.sim_config.control_hz)
+        deadline = time.monotonic_ns()
+        last_status, status_at = None, time.monotonic()
+        while not stop.is_set():
+            try:
+                self.tick()
+            except Exception as err:  # the simulator itself failed: a fault, not bad input
+                raise BridgeFault(f"the simulated arm failed ({type(err).__name__}: {err}); restart the bridge.") \
+                    from err
+            while self.gate.events:
+                log.info(self.gate.events.popleft())
+            status = self._status()
+            if status != last_status and time.monotonic() - status_at >= STATUS_PERIOD_S:
+                log.info(status)
+                last_status, status_at = status, time.monotonic()
+            deadline += period_ns
+            delay_ns = deadline - time.monotonic_ns()
+            if delay_ns < 0:
+                self.overruns += 1
+                deadline = time.monotonic_ns()
+            else:
+                stop.wait(delay_ns / 1e9)
+
+    def _status(self) -> str:
+        s = self.gate.stats()
+        return (f"commands received {s['commands_received']} (missing {s['seq_missing']}, out of order "
+                f"{s['out_of_order']}), dropped {self.drops.total}, e-stopped {s['estopped']}, holding "
+                f"{s['holding']}, ticks {self.ticks}, overruns {self.overruns}")
+
+    def close(self) -> None:
+        log.info(f"stopping: {self._status()}")
+        self.zenoh.close()
+        if self.can is not None:
+            self.can.close()
+        self.sim.close()
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hypergoal-bridge", description="The simulated arm as a separate process.")
+    p.add_argument("--transport", required=True, choices=TRANSPORTS, help="how joints travel (camera: Zenoh)")
+    p.add_argument("--robot-id", help="override the arm config's robot_id (Zenoh keys hypergoal/<ID>/...)")
+    p.add_argument("--task", default="pick_place", choices=list(TASKS))
+    p.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
+    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    p.add_argument("--config", help="arm config YAML (default: config/robots/<transport>.yaml)")
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    args = parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s hypergoal-bridge: %(message)s")
+    config = load_arm_config(args.config or args.transport, robot_id=args.robot_id)
+    if config.driver != args.transport:
+        raise ConfigError(f"{config.path} is a {config.driver} arm config; pass one for --transport {args.transport}.")
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    bridge = Bridge(config, args.transport, (args.task, args.difficulty, args.seed))
+    where = config.zenoh.endpoint + (f", socketcand {config.can.host}:{config.can.port}" if bridge.can else "")
+    log.info(f"serving {config.robot_id} over {args.transport} ({where}), {args.task} {args.difficulty} seed "
+             f"{args.seed}, {bridge.sim_config.control_hz:g} Hz, command timeout {config.command_timeout_s:g} s")
+    try:
+        bridge.run(stop)
+    finally:
+        bridge.close()
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
