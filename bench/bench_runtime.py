@@ -1,0 +1,131 @@
+"""Runtime benchmark (DESIGN §6): per-step compute of the ONNX runtime vs torch eager on the same checkpoint, in one
+run, for the full variant and the G-variant; runtime RSS and start-to-first-command time.
+
+    python bench/bench_runtime.py [--full models/pick_place_d0_full.pt] [--goal runs/variants/goal/model.pt]
+
+Per-step = one control tick's policy work from a raw 128x128 frame and joint state: encode (z_(t-1) cached),
+theta (every step for full, once per goal for G), the target MLP, ensembling, de-normalisation. Both sides run
+batch 1 on one thread. Frames are camera frames of the simulated scene, so the inputs are realistic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import torch
+
+from hypergoal.export.bundle import export_bundle
+from hypergoal.runtime.policy import Policy
+from hypergoal.sim_bridge.episode import run_expert_episode
+from hypergoal.sim_bridge.sim_arm import SimArm
+from hypergoal.training.checkpoint import load_checkpoint
+from hypergoal.training.rollout import TorchAgent
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_RSS_PROBE = """
+import sys, time, numpy as np
+t0 = time.monotonic()
+from hypergoal.runtime.policy import Policy
+p = Policy.from_bundle(sys.argv[1])
+frames = np.load(sys.argv[2])
+p.set_goal(frames[-1])
+for f in frames:
+    p.step(f, np.zeros(7, np.float32), 1.0)
+bad = sorted({'torch', 'mujoco'} & set(sys.modules))
+# peak RSS of this process image (ru_maxrss would include the parent's peak: Linux keeps it across execve)
+hwm_kb = next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM'))
+print(hwm_kb / 1024, time.monotonic() - t0, ','.join(bad) or '-')
+"""
+
+
+def _frames(count: int) -> tuple[np.ndarray, np.ndarray]:
+    with SimArm() as arm:
+        ep = run_expert_episode(arm, "pick_place", "d0", 10001, record_images=True)
+    idx = np.linspace(0, len(ep.images) - 1, count).astype(int)
+    joints = np.asarray(ep.joint_pos)[idx]
+    return np.asarray(ep.images)[idx], joints.astype(np.float32)
+
+
+def _time(fn, frames, joints, repeats: int) -> np.ndarray:
+    out = []
+    for r in range(repeats):
+        for image, q in zip(frames, joints):
+            t = time.perf_counter()
+            fn(image, q)
+            out.append(time.perf_counter() - t)
+    return np.array(out[len(frames):]) * 1e3  # drop the first pass (warm-up)
+
+
+def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp: Path) -> dict:
+    bundle = tmp / name
+    export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None)
+    policy = Policy.from_bundle(bundle)
+    policy.set_goal(frames[-1])
+    agent = TorchAgent(load_checkpoint(ckpt_path))
+    agent.reset(frames[-1])
+    onnx_ms = _time(lambda im, q: policy.step(im, q, 1.0), frames, joints, repeats)
+    torch_ms = _time(lambda im, q: agent.act(SimpleNamespace(image=im, joint_pos_rad=q, gripper=1.0)), frames, joints,
+                     repeats)
+    goal_ms = _time(lambda im, q: policy.set_goal(im), frames[:20], joints[:20], 3)
+    return {"variant": name, "onnx_median_ms": float(np.median(onnx_ms)), "onnx_p99_ms": float(np.percentile(onnx_ms, 99)),
+            "torch_median_ms": float(np.median(torch_ms)), "torch_p99_ms": float(np.percentile(torch_ms, 99)),
+            "speedup": float(np.median(torch_ms) / np.median(onnx_ms)), "set_goal_median_ms": float(np.median(goal_ms)),
+            "bundle": str(bundle)}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--full", default=str(ROOT / "models/pick_place_d0_full.pt"))
+    p.add_argument("--goal", default=str(ROOT / "runs/variants/goal/model.pt"))
+    p.add_argument("--repeats", type=int, default=6)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    frames, joints = _frames(100)
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for name, path in (("full", args.full), ("goal", args.goal)):
+            if Path(path).is_file():
+                results.append(bench_variant(name, Path(path), frames, joints, args.repeats, tmp))
+        print(f"{'variant':8} {'onnx median':>12} {'p99':>8} {'torch median':>13} {'p99':>8} {'speedup':>8} "
+              f"{'set_goal':>9}")
+        for r in results:
+            print(f"{r['variant']:8} {r['onnx_median_ms']:10.3f} ms {r['onnx_p99_ms']:6.3f} ms "
+                  f"{r['torch_median_ms']:11.3f} ms {r['torch_p99_ms']:6.3f} ms {r['speedup']:7.1f}x "
+                  f"{r['set_goal_median_ms']:7.2f} ms")
+        np.save(tmp / "frames.npy", frames[:50])
+        probes = []
+        for r in results:
+            out = subprocess.run([sys.executable, "-c", _RSS_PROBE, r["bundle"], str(tmp / "frames.npy")],
+                                 capture_output=True, text=True, check=True).stdout.split()
+            probes.append({"variant": r["variant"], "rss_mb": float(out[0]), "load_and_50_steps_s": float(out[1]),
+                           "heavy_modules": out[2]})
+            print(f"runtime process ({r['variant']}): max RSS {float(out[0]):.0f} MB, import + load + 50 steps "
+                  f"{float(out[1]):.2f} s, torch/mujoco imported: {out[2]}")
+        goal_dir = tmp / "goal_image"
+        goal_dir.mkdir()
+        subprocess.run([sys.executable, "-m", "hypergoal.sim_bridge.cli", "goal", "--task", "pick_place",
+                        "--difficulty", "d0", "--seed", "10001", "--out", str(goal_dir / "goal.png")], check=True,
+                       capture_output=True)
+        starts = []
+        for _ in range(3):
+            proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(goal_dir / "goal.png"),
+                                   "--bundle", results[0]["bundle"], "--max-steps", "5", "--fast", "--json"],
+                                  capture_output=True, text=True)
+            starts.append(json.loads(proc.stdout.strip().splitlines()[-1])["first_command_s"])
+        print(f"hypergoal-run start to first command (in-process sim, includes MuJoCo scene build): median "
+              f"{np.median(starts):.2f} s")
+    print(json.dumps({"per_step": results, "process": probes, "first_command_s_sim": starts}))
+
+
+if __name__ == "__main__":
+    main()

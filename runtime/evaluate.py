@@ -1,0 +1,192 @@
+"""hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
+
+    hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S [--variant full|goal] --out report.json
+
+For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
+`hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
+goal detection says done (latent distance < epsilon for the manifest's hold ticks) or the episode limit. Per
+rollout: the simulator's success signal at that moment (env success), the runtime's verdict (auto success), steps.
+Written next to report.json: report.md (a table), success.png (bars) and goal_distance.png (latent distance over
+time of the first rollouts). Exit codes: 0 done, 1 bad input, 2 usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.errors import UsageError
+from hypergoal.runtime.goal import default_bundle
+from hypergoal.runtime.loop import ControlLoop, LoopConfig
+from hypergoal.runtime.plot import plot_distance
+from hypergoal.runtime.policy import Policy
+
+PLOTTED_ROLLOUTS = 6
+#: --perturb camera: pixel noise [0-255], brightness gain +-, camera offset [m] and rotation [rad] per episode
+CAMERA_PERTURBATION = {"pixel_noise_std": 4.0, "brightness": 0.15, "pose_jitter_m": 0.01, "pose_jitter_rad": 0.02}
+
+
+@dataclass(frozen=True)
+class Rollout:
+    seed: int
+    env_success: bool
+    auto_success: bool
+    steps: int
+    final_distance: float | None
+    distances: np.ndarray
+    step_ms: np.ndarray
+
+
+def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
+             perturb: bool = False, progress: bool = True) -> list[Rollout]:
+    """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps)."""
+    from hypergoal.sim_bridge.episode import run_expert_episode
+    from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
+    from hypergoal.sim_bridge.sim_driver import InProcessSimArm
+
+    perturbation = CameraPerturbation(**CAMERA_PERTURBATION) if perturb else None
+    rollouts = []
+    bar = _progress(len(seeds), f"{task} {difficulty}", progress)
+    with SimArm() as goal_sim, SimArm(camera_perturbation=perturbation) as sim:
+        limit = max_steps or sim.cfg.max_episode_steps
+        cfg = LoopConfig.load(policy, max_steps=limit)
+        for seed in seeds:
+            goal = run_expert_episode(goal_sim, task, difficulty, seed).images[-1]  # unperturbed, like goal.png
+            policy.set_goal(goal)
+            arm = InProcessSimArm(task, difficulty, seed, realtime=False, sim=sim)
+            with arm:
+                result = ControlLoop(arm, policy, cfg).run()
+            rollouts.append(Rollout(seed, bool(result.env_success), result.auto_success, result.steps,
+                                    result.final_distance, result.distances, result.compute_ms))
+            bar.update(1)
+            bar.set_postfix(success=sum(r.env_success for r in rollouts))
+    bar.close()
+    return rollouts
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the robot-side install has no tqdm; a silent stand-in
+        enabled = False
+    if enabled:
+        return tqdm(total=total, desc=desc, unit="rollout")
+
+    class _Silent:
+        def update(self, _n): ...
+        def set_postfix(self, **_kw): ...
+        def close(self): ...
+
+    return _Silent()
+
+
+def summarise(rollouts: list[Rollout]) -> dict:
+    """Aggregate rates; detection accuracy/recall compare the runtime's verdict with the simulator's."""
+    env = np.array([r.env_success for r in rollouts])
+    auto = np.array([r.auto_success for r in rollouts])
+    steps_ms = np.concatenate([r.step_ms for r in rollouts]) if rollouts else np.zeros(0)
+    return {"episodes": len(rollouts), "success_rate": float(env.mean()), "auto_success_rate": float(auto.mean()),
+            "detection_accuracy": float((env == auto).mean()),
+            "detection_recall": float(auto[env].mean()) if env.any() else None,
+            "detection_precision": float(env[auto].mean()) if auto.any() else None,
+            "steps_median": float(np.median([r.steps for r in rollouts])),
+            "step_ms_median": float(np.median(steps_ms)) if steps_ms.size else None,
+            "step_ms_p99": float(np.percentile(steps_ms, 99)) if steps_ms.size else None}
+
+
+def _write_bars(summary: dict, path: Path, title: str) -> None:
+    names = ("success_rate", "auto_success_rate", "detection_accuracy", "detection_recall")
+    img = np.full((300, 520, 3), 255, np.uint8)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    cv2.putText(img, title, (12, 22), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    base, top = 250, 40
+    cv2.line(img, (20, base), (500, base), (0, 0, 0), 1)
+    for k, name in enumerate(names):
+        value = summary[name] or 0.0
+        x = 40 + k * 120
+        cv2.rectangle(img, (x, int(base - (base - top) * value)), (x + 70, base), (200, 120, 40), -1)
+        cv2.putText(img, f"{value:.2f}", (x + 12, int(base - (base - top) * value) - 6), font, 0.45, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+        cv2.putText(img, name.replace("_rate", "").replace("detection_", "det. ").replace("_", " "),
+                    (x - 4, base + 20), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.imwrite(str(path), img)
+
+
+def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout], epsilon: float | None,
+                 control_hz: float) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    per = [{"seed": r.seed, "env_success": r.env_success, "auto_success": r.auto_success, "steps": r.steps,
+            "final_distance": r.final_distance} for r in rollouts]
+    report = {**header, **summary, "rollouts": per}
+    tmp = out.with_name(out.name + ".partial")
+    tmp.write_text(json.dumps(report, indent=2))
+    tmp.replace(out)
+    fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
+    md = ["| bundle | task | difficulty | episodes | success | auto success | detection acc. | detection recall | "
+          "step ms (median / p99) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+          f"| {header['variant']} | {header['task']} | {header['difficulty']} | {summary['episodes']} | "
+          f"{fmt(summary['success_rate'])} | {fmt(summary['auto_success_rate'])} | "
+          f"{fmt(summary['detection_accuracy'])} | {fmt(summary['detection_recall'])} | "
+          f"{fmt(summary['step_ms_median'])} / {fmt(summary['step_ms_p99'])} |"]
+    out.with_suffix(".md").write_text("\n".join(md) + "\n")
+    _write_bars(summary, out.with_name("success.png"),
+                f"{header['variant']} {header['task']} {header['difficulty']}, {summary['episodes']} rollouts")
+    plot_distance([r.distances for r in rollouts[:PLOTTED_ROLLOUTS]], epsilon, control_hz,
+                  out.with_name("goal_distance.png"), title=f"latent distance to goal, first {PLOTTED_ROLLOUTS} "
+                                                            f"rollouts (solid: env success)",
+                  solid=[r.env_success for r in rollouts[:PLOTTED_ROLLOUTS]])
+
+
+def _main(argv: list[str] | None) -> int:
+    p = argparse.ArgumentParser(prog="hypergoal-eval", description=__doc__.splitlines()[0])
+    p.add_argument("--bundle", help="bundle folder (default: the one shipped for the task and variant)")
+    p.add_argument("--task", required=True)
+    p.add_argument("--difficulty", required=True, choices=("d0", "d1", "d2"))
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--seed", type=int, default=10000, help="first seed; keep clear of the training seeds")
+    p.add_argument("--variant", choices=("full", "goal"), default=None)
+    p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
+    p.add_argument("--perturb", choices=("none", "camera"), default="none",
+                   help="camera: pixel noise, brightness and camera pose jitter (robustness column)")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", required=True, help="report.json (report.md and PNG plots are written next to it)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        raise UsageError("--episodes must be at least 1.")
+    bundle = args.bundle or default_bundle(args.task, args.variant or "full")
+    policy = Policy.from_bundle(bundle, threads=args.threads)
+    if args.variant and args.bundle and policy.variant != args.variant:
+        raise UsageError(f"--variant {args.variant} does not match the {policy.variant} bundle {bundle}.")
+    start = time.monotonic()
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,
+                        perturb=args.perturb == "camera", progress=not args.no_progress)
+    summary = summarise(rollouts)
+    header = {"bundle": str(bundle), "variant": policy.variant, "task": args.task, "difficulty": args.difficulty,
+              "first_seed": args.seed, "perturb": args.perturb, "epsilon": policy.epsilon,
+              "seconds": round(time.monotonic() - start, 1)}
+    write_report(Path(args.out), header, summary, rollouts, policy.epsilon, policy.manifest.control_hz)
+    lines = [f"{policy.variant} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
+             f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "
+             f"recall {summary['detection_recall'] if summary['detection_recall'] is None else round(summary['detection_recall'], 2)}"
+             f" over {len(rollouts)} rollouts ({header['seconds']:.0f} s) -> {args.out}"]
+    print_summary(lines, {**header, **summary}, args.json)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
