@@ -8,6 +8,7 @@ that completes the group. This module holds the one ID table; a test checks it a
 from __future__ import annotations
 
 import enum
+import math
 import struct
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ CAN_SEQ_BITS = 16
 _PAIR = struct.Struct("<ii")
 _GRIPPER = struct.Struct("<iHBx")      # value, seq, flags
 _HEARTBEAT = struct.Struct("<BBH4x")   # version, flags, counter
-_INT32 = np.iinfo(np.int32)
+_INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
 _CMD_PAIRS = (CanId.CMD_JOINTS_1_2, CanId.CMD_JOINTS_3_4, CanId.CMD_JOINTS_5_6, CanId.CMD_JOINTS_7_8)
 _FB_PAIRS = (CanId.FB_JOINTS_1_2, CanId.FB_JOINTS_3_4, CanId.FB_JOINTS_5_6, CanId.FB_JOINTS_7_8)
 
@@ -112,26 +113,24 @@ _PAIR_INDEX = {can_id: (group, i) for group in Group for i, can_id in enumerate(
 _GRIPPER_GROUP = {group.gripper_id: group for group in Group}
 
 
-def _fixed_point(values: np.ndarray, lsb: float, what: str) -> np.ndarray:
-    with np.errstate(invalid="ignore", over="ignore"):
-        steps = np.rint(np.asarray(values, dtype=np.float64) / lsb)
-    if not np.all(np.isfinite(steps)):
+def _fixed_point(values: list[float], lsb: float, what: str) -> list[int]:
+    """``values`` as int32 steps of ``lsb``; WireError for non-finite values and values beyond int32."""
+    if not all(map(math.isfinite, values)):
         raise WireError("non_finite", f"{what} must be finite; hold instead of sending NaN.")
-    if np.any(steps < _INT32.min) or np.any(steps > _INT32.max):
+    steps = [round(v / lsb) for v in values]
+    if not all(_INT32_MIN <= s <= _INT32_MAX for s in steps):
         raise WireError("range", f"{what} do not fit int32 at {lsb:g} per step.")
-    return steps.astype(np.int64)
+    return steps
 
 
 def encode_group(group: Group, joints_rad: np.ndarray, gripper: float, seq: int, flags: int = 0) -> list[Frame]:
     """The frames of one command or feedback: ceil(J/2) joint pairs, then the gripper frame (seq modulo 2**16)."""
-    n = len(joints_rad)
-    if not 0 < n <= CAN_MAX_JOINTS:
-        raise WireError("shape", f"CAN carries 1 to {CAN_MAX_JOINTS} joints, got {n}.")
-    steps = np.zeros(2 * ((n + 1) // 2), np.int64)
-    steps[:n] = _fixed_point(joints_rad, JOINT_LSB_RAD, "joint values")
-    grip = int(_fixed_point(np.array([gripper]), GRIPPER_LSB, "the gripper value")[0])
-    frames = [(int(can_id), _PAIR.pack(int(steps[2 * i]), int(steps[2 * i + 1])))
-              for i, can_id in enumerate(group.pair_ids[: len(steps) // 2])]
+    values = np.asarray(joints_rad, dtype=np.float64).tolist()
+    if not 0 < len(values) <= CAN_MAX_JOINTS:
+        raise WireError("shape", f"CAN carries 1 to {CAN_MAX_JOINTS} joints, got {len(values)}.")
+    steps = _fixed_point(values, JOINT_LSB_RAD, "joint values") + [0] * (len(values) % 2)
+    (grip,) = _fixed_point([float(gripper)], GRIPPER_LSB, "the gripper value")
+    frames = [(int(group.pair_ids[i]), _PAIR.pack(steps[2 * i], steps[2 * i + 1])) for i in range(len(steps) // 2)]
     frames.append((int(group.gripper_id), _GRIPPER.pack(grip, seq % (1 << CAN_SEQ_BITS), flags & 0xFF)))
     return frames
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import json
+import math
 import re
 import struct
 import threading
@@ -174,13 +175,15 @@ def _expect(header: Header, kind: Kind) -> None:
 def encode_joints(kind: Kind, joints_rad: np.ndarray, gripper: float, *, source: int, seq: int, stamp_ns: int,
                   flags: int = 0) -> bytes:
     """A JOINT_STATE or JOINT_COMMAND payload: joints (J,) [rad] and the gripper [0, 1] as float32."""
-    body = np.empty(len(joints_rad) + 1, "<f4")
-    with np.errstate(over="ignore", invalid="ignore"):
-        body[:-1] = joints_rad
-        body[-1] = gripper
-    if not np.all(np.isfinite(body)):
-        raise WireError("non_finite", "joint values must be finite float32 numbers; hold instead of sending NaN.")
-    return encode_header(kind, source=source, seq=seq, stamp_ns=stamp_ns, flags=flags) + body.tobytes()
+    values = [*np.asarray(joints_rad, dtype=np.float64).tolist(), float(gripper)]
+    try:
+        if not all(map(math.isfinite, values)):
+            raise OverflowError
+        body = struct.pack(f"<{len(values)}f", *values)
+    except OverflowError:
+        raise WireError("non_finite", "joint values must be finite float32 numbers; hold instead of sending "
+                                      "NaN.") from None
+    return encode_header(kind, source=source, seq=seq, stamp_ns=stamp_ns, flags=flags) + body
 
 
 def decode_joints(payload: bytes, kind: Kind, n_joints: int) -> tuple[Header, np.ndarray, float]:
