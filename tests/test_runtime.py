@@ -170,6 +170,24 @@ def test_stale_observation_holds_then_stops_with_exit_4(tiny):
     assert result.safety_counts["stale_observation"] == len(is_hold) - first
 
 
+def test_loop_paces_a_realtime_arm_to_the_rate_and_drives_a_lockstep_one_freely(tiny):
+    policy = Policy.from_bundle(tiny["goal"][1])
+    policy.set_goal(np.zeros((128, 128, 3), np.uint8))
+    for rate_hz, realtime in ((50.0, True), (100.0, False)):
+        cfg = LoopConfig.load(policy, rate_hz=rate_hz, max_steps=20)
+        with InProcessSimArm("reach", "d0", 0, realtime=realtime, control_hz=rate_hz) as arm:
+            start = time.monotonic()
+            result = ControlLoop(arm, policy, cfg).run()
+            elapsed = time.monotonic() - start
+            sim_time_s = arm.sim.data.time
+        assert result.result == "timeout" and result.steps == 20
+        assert sim_time_s == pytest.approx(20 / rate_hz, abs=1e-6)  # the sim's control period follows the rate
+        if realtime:
+            assert elapsed >= 19 / rate_hz  # never faster than the rate (a lower bound: no timing assert)
+        else:
+            assert not result.lateness_ms.any()  # lockstep: no deadlines to be late for
+
+
 def test_estop_stops_the_loop_at_once(tiny):
     policy = Policy.from_bundle(tiny["goal"][1])
     policy.set_goal(np.zeros((128, 128, 3), np.uint8))
