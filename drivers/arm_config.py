@@ -133,12 +133,7 @@ def _camera(raw: Mapping[str, Any] | None, path: Path) -> CameraSettings | None:
     if source not in CAMERA_SOURCES:
         raise ConfigError(f"arm config {path}: camera.source {source!r} is unknown; sources are: "
                           f"{', '.join(CAMERA_SOURCES)}.")
-    name = str(raw.get("name", ""))
-    try:
-        check_robot_id(name)
-    except ConfigError:
-        raise ConfigError(f"arm config {path}: camera.name {name!r} must be letters, digits, '_', '.' or "
-                          f"'-'.") from None
+    name = check_robot_id(str(raw.get("name", "")), f"arm config {path}: camera.name")
     if source == "zenoh":
         return CameraSettings(name, source)
     width, height = (None if (v := _optional(raw, k)) is None else int(v) for k in ("width_px", "height_px"))

@@ -171,8 +171,10 @@ class CanArm(RemoteArm):
         return f"start it (hypergoal-bridge --transport can) or check the bus ({where}) in {self.config.path}"
 
     def send(self, joint_targets_rad: np.ndarray, gripper: float) -> SentCommand:
+        if self._reader is None:
+            raise ArmError("CanArm.connect() must be called before sending commands.")
         targets, gripper = self._check_command(joint_targets_rad, gripper)
-        self._write(encode_group(Group.COMMAND, targets, gripper, self._seq))
+        self._write(encode_group(Group.COMMAND, targets, gripper, self._seq))  # not delivered while reconnecting
         sent = np.rint(targets / JOINT_LSB_RAD) * JOINT_LSB_RAD
         return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq)
 

@@ -104,8 +104,9 @@ class ZenohArm(RemoteArm):
         targets, gripper = self._check_command(joint_targets_rad, gripper)
         payload = encode_joints(Kind.JOINT_COMMAND, targets, gripper, source=self.source, seq=self._seq,
                                 stamp_ns=time.monotonic_ns())
-        if self._cmd_pub is not None:
-            self._cmd_pub.put(payload)
+        if self._cmd_pub is None:
+            raise ArmError("ZenohArm.connect() must be called before sending commands.")
+        self._cmd_pub.put(payload)
         sent = targets.astype(np.float32).astype(np.float64)
         return SentCommand(sent, float(np.float32(gripper)), self._seq)
 

@@ -74,10 +74,11 @@ class Header:
 _ROBOT_ID = re.compile(r"[A-Za-z0-9_.-]+")
 
 
-def check_robot_id(robot_id: str) -> str:
-    """Return ``robot_id`` if it is one key-expression chunk (letters, digits, ``_ . -``), else ConfigError."""
+def check_robot_id(robot_id: str, what: str = "robot_id") -> str:
+    """Return ``robot_id`` (or a camera name: ``what``) if it is one key-expression chunk (letters, digits,
+    ``_ . -``), else ConfigError."""
     if not isinstance(robot_id, str) or not _ROBOT_ID.fullmatch(robot_id):
-        raise ConfigError(f"robot_id {robot_id!r} must be letters, digits, '_', '.' or '-' only; choose such a name.")
+        raise ConfigError(f"{what} {robot_id!r} must be letters, digits, '_', '.' or '-' only; choose such a name.")
     return robot_id
 
 
@@ -99,7 +100,7 @@ class ZenohKeys:
         return f"{self.prefix}/state/joints"
 
     def camera_image(self, camera: str) -> str:
-        return f"{self.prefix}/camera/{check_robot_id(camera)}/image"
+        return f"{self.prefix}/camera/{check_robot_id(camera, 'camera name')}/image"
 
     @property
     def cmd_joints(self) -> str:

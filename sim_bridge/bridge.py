@@ -113,11 +113,10 @@ class Bridge:
         if name == "stats":
             return self.stats(parameters)
         task, difficulty, seed = self.scene
-        try:
-            scene = self._reset(str(message.get("task", task)), str(message.get("difficulty", difficulty)),
-                                int(message.get("seed", seed)))
-        except (TypeError, ValueError):
-            raise ConfigError(f"ctl/reset needs seed as an integer, got {message.get('seed')!r}.") from None
+        seed = message.get("seed", seed)
+        if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
+            raise ConfigError(f"ctl/reset needs seed as a non-negative integer, got {seed!r}.")
+        scene = self._reset(str(message.get("task", task)), str(message.get("difficulty", difficulty)), seed)
         log.info(f"reset to {scene['task']} {scene['difficulty']} seed {scene['seed']}")
         return {"ok": True, **scene}
 

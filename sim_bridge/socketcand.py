@@ -23,8 +23,9 @@ from hypergoal.wire import DropCounter, WireError
 
 #: the longest message accepted between '<' and '>' [bytes]; longer input is dropped
 MAX_MESSAGE_BYTES = 256
-#: a write to a connection that does not read may block this long before the connection is closed [s]
-SEND_TIMEOUT_S = 1.0
+#: a write to a connection that stopped reading (its socket buffer full) may block the control loop this long
+#: before the connection is closed [s]
+SEND_TIMEOUT_S = 0.02
 #: the accept thread checks for close() this often [s]
 ACCEPT_POLL_S = 0.2
 MAX_STANDARD_ID, MAX_EXTENDED_ID = 0x7FF, 0x1FFFFFFF
@@ -128,7 +129,7 @@ class SocketcandServer:
             except OSError:
                 return
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", int(SEND_TIMEOUT_S), 0))
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", 0, int(SEND_TIMEOUT_S * 1e6)))
             conn = _Connection(next(self._ids), sock)
             with self._lock:
                 self._connections[conn.conn_id] = conn

@@ -177,8 +177,9 @@ def test_reset_changes_the_scene_and_refuses_a_bad_one(arm):
     assert arm.control("success") == {"success": False}
     with pytest.raises(ArmError, match="unknown task 'juggle'; tasks are: pick_place"):
         arm.control("reset", {"task": "juggle"})
-    with pytest.raises(ArmError, match="seed as an integer"):
-        arm.control("reset", {"seed": "x"})
+    for seed in ("x", -1, 2.5):
+        with pytest.raises(ArmError, match="seed as a non-negative integer"):
+            arm.control("reset", {"seed": seed})
     wait_states(arm, 2)  # still ticking
 
 
