@@ -42,14 +42,16 @@ class ZenohArm(RemoteArm):
         if self._session is not None:
             return
         self._session = session = open_session(self.config.zenoh)
+        # remote destinations only: this session's own cmd/estop subscriber must not count as a route to the arm
         realtime = {"congestion_control": zenoh.CongestionControl.BLOCK, "priority": zenoh.Priority.REAL_TIME,
-                    "express": True}
+                    "express": True, "allowed_destination": zenoh.Locality.REMOTE}
         self._cmd_pub = session.declare_publisher(self.keys.cmd_joints, **realtime)
         self._estop_pub = session.declare_publisher(self.keys.cmd_estop, **realtime)
         self._declared = [
             self._cmd_pub, self._estop_pub,
             session.declare_subscriber(self.keys.state_joints, self._on_state_sample),
-            session.declare_subscriber(self.keys.cmd_estop, self._on_estop_sample),
+            session.declare_subscriber(self.keys.cmd_estop, self._on_estop_sample,
+                                       allowed_origin=zenoh.Locality.REMOTE),
             session.liveliness().declare_subscriber(self.keys.alive_arm, self._on_alive, history=True),
             session.liveliness().declare_token(self.keys.alive_client(str(session.zid()))),
         ]

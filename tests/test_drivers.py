@@ -196,8 +196,10 @@ def test_a_client_started_first_waits_loses_nothing_and_sees_the_bridge_die(tmp_
     arm.connect()
     bridge = BridgeProcess(path, transport)
     try:
-        with pytest.raises(ArmError, match="was not ready within 0.3 s"):
+        with pytest.raises(ArmError, match="was not ready within 0.3 s") as err:
             arm.wait_ready(0.3)
+        missing = {"zenoh": "a route for hypergoal/early_zenoh/cmd/estop", "can": "the arm's heartbeat"}[transport]
+        assert missing in str(err.value)  # its own e-stop subscriber is no route to the arm
         bridge.start()
         arm.wait_ready(20)
         for _ in range(20):
