@@ -12,9 +12,15 @@ from hypergoal.manifest import BundleError
 DEFAULT_THREADS = 1
 
 
-def open_session(path: Path, threads: int = DEFAULT_THREADS) -> ort.InferenceSession:
-    """An InferenceSession for ``path`` on the CPU with ``threads`` intra-op threads and no inter-op pool."""
+def open_session(path: Path, threads: int = DEFAULT_THREADS, batch: int | None = None) -> ort.InferenceSession:
+    """An InferenceSession for ``path`` on the CPU with ``threads`` intra-op threads and no inter-op pool.
+
+    ``batch`` fixes the graphs' dynamic "batch" axis for this session (the file is untouched): with static shapes
+    onnxruntime folds the shape arithmetic away (the full variant's hypernetwork: 1,857 -> 1,316 nodes at batch 1).
+    """
     options = ort.SessionOptions()
+    if batch is not None:
+        options.add_free_dimension_override_by_name("batch", batch)
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
