@@ -1,0 +1,63 @@
+"""hypergoal-eval: rollouts through the runtime's Policy and loop on the in-process sim, report and plots."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from hypergoal.export.bundle import export_bundle
+from hypergoal.runtime.evaluate import Rollout, summarise
+from tests.export_fixtures import make_checkpoint
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    root = tmp_path_factory.mktemp("eval")
+    export_bundle(make_checkpoint(root / "m.pt", "goal"), root / "b", epsilon=1e-6, log=lambda *_: None)
+    return root / "b"
+
+
+def _eval(bundle, out, *extra):
+    return subprocess.run([sys.executable, "-m", "hypergoal.runtime.evaluate", "--bundle", str(bundle), "--task",
+                           "reach", "--difficulty", "d0", "--episodes", "2", "--seed", "10000", "--max-steps", "6",
+                           "--out", str(out), "--no-progress", "--json", *extra], capture_output=True, text=True)
+
+
+def test_report_json_markdown_and_plots(bundle, tmp_path):
+    proc = _eval(bundle, tmp_path / "r" / "report.json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "r" / "report.json").read_text())
+    for key in ("success_rate", "auto_success_rate", "detection_accuracy", "detection_recall", "episodes"):
+        assert key in report
+    assert report["episodes"] == 2 and [r["seed"] for r in report["rollouts"]] == [10000, 10001]
+    assert all(r["steps"] == 6 and not r["auto_success"] for r in report["rollouts"])  # epsilon ~0: never done
+    assert report["auto_success_rate"] == 0.0
+    assert "| goal | reach | d0 | 2 |" in (tmp_path / "r" / "report.md").read_text()
+    for png in ("success.png", "goal_distance.png"):
+        assert cv2.imread(str(tmp_path / "r" / png)) is not None
+
+
+def test_goal_detection_counts_against_the_simulator(bundle, tmp_path):
+    copy = tmp_path / "b"
+    import shutil
+    shutil.copytree(bundle, copy)
+    manifest = yaml.safe_load((copy / "manifest.yaml").read_text())
+    manifest["goal"]["epsilon"] = 1e9  # "done" at once: auto success everywhere, the sim disagrees
+    (copy / "manifest.yaml").write_text(yaml.safe_dump(manifest))
+    proc = _eval(copy, tmp_path / "r" / "report.json", "--perturb", "camera")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert report["auto_success_rate"] == 1.0 and report["success_rate"] == 0.0
+    assert report["detection_accuracy"] == 0.0 and report["detection_recall"] is None
+    assert report["perturb"] == "camera"
+
+
+def test_summary_rates():
+    mk = lambda env, auto: Rollout(0, env, auto, 10, 1.0, np.ones(3), np.ones(3))  # noqa: E731
+    s = summarise([mk(True, True), mk(True, False), mk(False, False), mk(False, True)])
+    assert s["success_rate"] == 0.5 and s["auto_success_rate"] == 0.5
+    assert s["detection_accuracy"] == 0.5 and s["detection_recall"] == 0.5 and s["detection_precision"] == 0.5
