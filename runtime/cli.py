@@ -19,7 +19,7 @@ import time
 
 from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.drivers.arm import Arm
-from hypergoal.errors import UsageError
+from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.runtime.goal import default_bundle, load_goal
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.policy import Policy
@@ -37,6 +37,17 @@ def process_start_ns() -> int:
         return time.monotonic_ns() - age_ns
     except (OSError, ValueError, IndexError):
         return time.monotonic_ns()
+
+
+def set_realtime_priority(priority: int) -> None:
+    """SCHED_FIFO for this process: on a busy computer it is what keeps tick lateness under a millisecond."""
+    if not 1 <= priority <= 99:
+        raise UsageError(f"--rt-priority must be within 1-99, got {priority}.")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError as err:
+        raise HypergoalError("this user may not set real-time priority (it needs CAP_SYS_NICE or root); drop "
+                             "--rt-priority or start hypergoal-run under chrt.") from err
 
 
 def build_arm(args, scene: dict | None) -> Arm:
@@ -69,6 +80,8 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--rate-hz", type=float, default=None, help="control rate (default from the bundle)")
     p.add_argument("--record", default=None, help="folder for per-step telemetry, plot and video")
     p.add_argument("--threads", type=int, default=DEFAULT_THREADS, help="onnxruntime intra-op threads")
+    p.add_argument("--rt-priority", type=int, default=None,
+                   help="run the control loop under SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE)")
     p.add_argument("--task", help="simulated scene when there is no goal.json")
     p.add_argument("--difficulty")
     p.add_argument("--seed", type=int)
@@ -78,6 +91,8 @@ def _main(argv: list[str] | None) -> int:
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError("--max-steps must be at least 1.")
 
+    if args.rt_priority is not None:
+        set_realtime_priority(args.rt_priority)
     goal = load_goal(args.goal)
     task = args.task or (goal.scene or {}).get("task")
     bundle = args.bundle or default_bundle(task, args.variant or "full")
