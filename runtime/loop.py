@@ -3,8 +3,8 @@
 Deadlines: tick k is due at start + k * period; a tick that starts more than one period late counts the skipped
 ticks as missed and the schedule moves on (no burst of catch-up commands). An arm with ``lockstep`` (the in-process
 simulator, which advances one control period per command) is driven as fast as it answers.
-Stale observation (older than ``obs_timeout_s``) -> hold the last measured position; stale for ``stop_timeout_s``
--> stop (exit 4). E-stop -> stop at once (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
+Stale observation (older than ``obs_timeout_s``, or implausible: non-finite joints, a frame of another size) ->
+hold the last good measured position; stale for ``stop_timeout_s`` -> stop (exit 4). E-stop -> stop at once (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
 consecutive ticks (exit 0). No goal within ``max_steps`` -> exit 3. A stop request (Ctrl-C) -> hold, exit 130.
 Nothing is logged or allocated per tick beyond small scalars; telemetry goes through the recorder's ring.
 """
@@ -93,6 +93,13 @@ class RunResult:
                 "first_command_s": None if self.first_command_s is None else round(self.first_command_s, 3)}
 
 
+def _plausible(state, frame, policy: Policy) -> bool:
+    """A state with finite joints and gripper and a frame of the bundle's size; anything else counts as no
+    observation (hold, and stop if it lasts)."""
+    return (bool(np.all(np.isfinite(state.joint_pos_rad))) and np.isfinite(state.gripper)
+            and frame.image.shape == policy.image_shape and frame.image.dtype == np.uint8)
+
+
 class ControlLoop:
     """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request."""
 
@@ -143,7 +150,7 @@ class ControlLoop:
             state, frame = arm.read_state(), arm.read_image()
             now_ns = time.monotonic_ns()
             if (state is None or frame is None or now_ns - state.stamp_ns > obs_timeout_ns
-                    or now_ns - frame.stamp_ns > obs_timeout_ns):
+                    or now_ns - frame.stamp_ns > obs_timeout_ns or not _plausible(state, frame, policy)):
                 stale_since = stale_since if stale_since is not None else now_ns
                 self.safety.counts["stale_observation"] += 1
                 if last_state is not None:

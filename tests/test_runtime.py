@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from types import SimpleNamespace
 
 import cv2
@@ -186,6 +187,45 @@ def test_loop_paces_a_realtime_arm_to_the_rate_and_drives_a_lockstep_one_freely(
             assert elapsed >= 19 / rate_hz  # never faster than the rate (a lower bound: no timing assert)
         else:
             assert not result.lateness_ms.any()  # lockstep: no deadlines to be late for
+
+
+class _BadReadings(InProcessSimArm):
+    """The sim whose joint state turns NaN (or whose frames change size) after a few ticks: a faulty encoder or
+    camera. The loop must hold the last good position and stop, never pass the readings on."""
+
+    def __init__(self, fault, **kw):
+        super().__init__("reach", "d0", 0, **kw)
+        self.fault, self.sent = fault, []
+
+    def read_state(self):
+        state = super().read_state()
+        if len(self.sent) >= 4 and self.fault == "nan":
+            return replace(state, joint_pos_rad=np.full(7, np.nan))
+        return state
+
+    def read_image(self):
+        frame = super().read_image()
+        if len(self.sent) >= 4 and self.fault == "frame":
+            return replace(frame, image=np.zeros((64, 64, 3), np.uint8))
+        return frame
+
+    def send(self, joint_targets_rad, gripper):
+        self.sent.append(np.array(joint_targets_rad))
+        return super().send(joint_targets_rad, gripper)
+
+
+@pytest.mark.parametrize("fault", ["nan", "frame"])
+def test_implausible_readings_hold_the_last_good_position_then_stop(tiny, fault):
+    policy = Policy.from_bundle(tiny["full"][1])
+    policy.set_goal(np.zeros((128, 128, 3), np.uint8))
+    cfg = LoopConfig.load(policy, rate_hz=50.0, max_steps=500)
+    cfg = LoopConfig(**{**cfg.__dict__, "stop_timeout_s": 0.2})
+    with _BadReadings(fault, realtime=True) as arm:
+        result = ControlLoop(arm, policy, cfg).run()
+    assert result.result == "safety_stop" and result.steps < 30
+    assert all(np.all(np.isfinite(t)) for t in arm.sent)
+    good = arm.sent[4:]
+    assert len(good) >= 5 and all(np.allclose(t, good[0]) for t in good)  # one hold position, repeated
 
 
 def test_estop_stops_the_loop_at_once(tiny):
