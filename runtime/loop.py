@@ -77,6 +77,7 @@ class RunResult:
     safety_counts: dict[str, int]
     first_command_s: float | None
     distances: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    commands_sent: int = 0
 
     @property
     def exit_code(self) -> int:
@@ -90,7 +91,8 @@ class RunResult:
                 "step_ms_median": pct(self.compute_ms, 50), "step_ms_p99": pct(self.compute_ms, 99),
                 "lateness_ms_median": pct(self.lateness_ms, 50), "lateness_ms_p99": pct(self.lateness_ms, 99),
                 "missed_ticks": self.missed_ticks, "safety": self.safety_counts,
-                "first_command_s": None if self.first_command_s is None else round(self.first_command_s, 3)}
+                "first_command_s": None if self.first_command_s is None else round(self.first_command_s, 3),
+                "commands_sent": self.commands_sent}
 
 
 def _plausible(state, frame, policy: Policy) -> bool:
@@ -122,7 +124,7 @@ class ControlLoop:
         obs_timeout_ns, stop_timeout_ns = int(cfg.obs_timeout_s * 1e9), int(cfg.stop_timeout_s * 1e9)
         result, reason = "timeout", f"no goal within {n} steps"
         missed, below, stale_since, first_command_ns, last_state = 0, 0, None, None, None
-        steps = 0
+        steps, sent = 0, 0
         next_ns = time.monotonic_ns()
         for step in range(n):
             if not arm.lockstep:
@@ -142,6 +144,7 @@ class ControlLoop:
                 if last_state is not None:
                     g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
                     arm.send(hold, g)
+                    sent += 1
                 result, reason = "interrupted", "stopped by the operator (Ctrl-C); the arm holds position"
                 break
             if arm.estopped:
@@ -157,6 +160,7 @@ class ControlLoop:
                     g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
                     try:
                         arm.send(hold, g)
+                        sent += 1
                     except ArmFault:
                         pass
                 if now_ns - stale_since > stop_timeout_ns:
@@ -173,6 +177,7 @@ class ControlLoop:
             g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)
             compute_ms[step] = (time.perf_counter_ns() - tick_start) * 1e-6
             arm.send(targets, g)
+            sent += 1
             if first_command_ns is None:
                 first_command_ns = time.monotonic_ns()
             distances[step] = out.goal_distance
@@ -196,4 +201,4 @@ class ControlLoop:
             compute_ms=compute_ms[:steps][valid], lateness_ms=lateness_ms[:steps], missed_ticks=missed,
             safety_counts={k: self.safety.counts[k] for k in REASONS},
             first_command_s=None if first_command_ns is None else (first_command_ns - self.started_ns) * 1e-9,
-            distances=distances[:steps][valid])
+            distances=distances[:steps][valid], commands_sent=sent)
