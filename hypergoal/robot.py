@@ -38,8 +38,9 @@ def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
         path = config_path(f"robots/{name_or_path}.yaml")
-        if not path.exists():
-            known = sorted(p.stem for p in config_path("robots").glob("*.yaml"))
+        if not path.exists() or "joint_names" not in load_yaml(path):
+            # config/robots/ also holds arm connection configs (driver: ...); only descriptions are robots here
+            known = sorted(p.stem for p in config_path("robots").glob("*.yaml") if "joint_names" in load_yaml(p))
             raise ConfigError(f"no robot named {name_or_path!r}; robots are: {', '.join(known)}.")
     raw = load_yaml(path)
     try:
