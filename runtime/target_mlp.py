@@ -23,6 +23,10 @@ class TargetMLP:
     def __call__(self, theta: np.ndarray, x: np.ndarray) -> np.ndarray:
         if theta.shape != (self.layout.size,):
             raise ValueError(f"theta must have shape ({self.layout.size},), got {theta.shape}.")
+        with np.errstate(over="ignore"):  # exp(-x) overflows to inf for x < -88: x / inf = -0 is SiLU's value
+            return self._forward(theta, x)
+
+    def _forward(self, theta: np.ndarray, x: np.ndarray) -> np.ndarray:
         h = x
         last = len(self.layout.layers) - 1
         for n, s in enumerate(self.layout.layers):
