@@ -1,6 +1,8 @@
 #!/bin/bash
 # Train, export and evaluate the models of one task's results table (issue 7), one step after the other.
-#   bench/table_task.sh TASK "VARIANTS"      e.g. bench/table_task.sh pick_place "full gcbc goal hyperzero noshaping"
+#   [CONFIG=config/train/task.yaml] bench/table_task.sh TASK "VARIANTS"
+#   e.g. bench/table_task.sh pick_place "full gcbc goal hyperzero noshaping"
+# CONFIG defaults to config/train/task_chunk8.yaml (chunk of 8: it beat k = 1 in closed loop, see README).
 # The first variant trains the encoder (stage a); the others reuse it (--encoder-from) at the same policy budget.
 # Runs resume where they stopped; every step logs to logs/. Evaluation: 50 rollouts per difficulty, seeds 10000+
 # (training demos used seeds 0-199, 1000-1199, 2000-2199).
@@ -13,7 +15,7 @@ for v in $variants; do
   run=runs/${task}_${v}; mkdir -p $run logs
   case $v in
     noshaping) args="--variant full --config config/train/task_noshaping.yaml";;
-    *) args="--variant $v --config config/train/task.yaml";;
+    *) args="--variant $v --config ${CONFIG:-config/train/task_chunk8.yaml}";;
   esac
   [ -n "$first" ] && args="$args --encoder-from runs/${task}_${first}/model.pt"
   resume=""; [ -f $run/model.pt ] && resume="--resume"

@@ -1,9 +1,9 @@
-# As task.yaml without the latent shaping losses (ablation "full without latent shaping").
-# Single-step actions (chunk k = 1): at the same budget k = 1 reached 19/20 closed loop vs 12/20 for k = 8 (README).
+# As task_chunk8.yaml without the latent shaping losses (ablation "full without latent shaping").
+# A chunk of k = 8 actions (task_chunk8.yaml), so the ablation compares with the model it ablates.
 # With 3x the demos of default.yaml each epoch is 3x longer, so fewer epochs give as many optimiser steps.
 data:
   image_size_px: 64
-  chunk: 1
+  chunk: 8
   valid_fraction: 0.1
 model:
   variant: full
