@@ -13,8 +13,8 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
-ORDER = ["fullk8", "full", "goal", "hyperzero", "gcbc", "noshaping"]
-NAMES = {"fullk8": "Hyper-GoalNet (full), chunk 8", "full": "Hyper-GoalNet (full)", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero", "gcbc": "GCBC",
+ORDER = ["fullk8", "gcbck8", "full", "goal", "hyperzero", "gcbc", "noshaping"]
+NAMES = {"fullk8": "Hyper-GoalNet (full), chunk 8", "gcbck8": "GCBC, chunk 8", "full": "Hyper-GoalNet (full)", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero", "gcbc": "GCBC",
          "noshaping": "full without latent shaping"}
 
 
