@@ -188,12 +188,6 @@ class CanArm(RemoteArm):
             raise ArmError("ctl/* queries need the arm's Zenoh node: connect() first, with camera.source: zenoh.")
         return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops)
 
-    def reset_scene(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
-        """Simulated arms: start a new episode (clears the e-stop); returns the arm's reply."""
-        reply = self.control("reset", {"task": task, "difficulty": difficulty, "seed": seed})
-        self.clear_estop()
-        return reply
-
     def close(self) -> None:
         if self._reader is None:
             return

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -69,6 +70,16 @@ class RemoteArm(Arm):
     def holding(self) -> bool:
         """Whether the arm side's latest state says it holds position (watchdog, disabled or e-stopped)."""
         return bool(self._arm_flags & StateFlag.HOLDING)
+
+    def control(self, name: str, message: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Query ``ctl/<name>`` on the arm and return its JSON reply (each transport implements it)."""
+        raise NotImplementedError
+
+    def reset_scene(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
+        """Simulated arms: start a new episode (clears the e-stop); returns the arm's reply."""
+        reply = self.control("reset", {"task": task, "difficulty": difficulty, "seed": seed})
+        self.clear_estop()
+        return reply
 
     def clear_estop(self) -> None:
         """Forget e-stops this arm sent or saw (after the arm side was reset)."""

@@ -125,12 +125,6 @@ class ZenohArm(RemoteArm):
             raise ArmError("ZenohArm.connect() must be called before querying the arm.")
         return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops)
 
-    def reset_scene(self, task: str, difficulty: str, seed: int) -> dict[str, Any]:
-        """Simulated arms: start a new episode (clears the e-stop); returns the arm's reply."""
-        reply = self.control("reset", {"task": task, "difficulty": difficulty, "seed": seed})
-        self.clear_estop()
-        return reply
-
     def close(self) -> None:
         if self._session is None:
             return

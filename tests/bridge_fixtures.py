@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
+
 import yaml
 
 from hypergoal.config import config_path
@@ -89,3 +91,21 @@ def wait_states(arm, count: int) -> None:
     """Wait until ``count`` more joint states have arrived (the arm ticks at the control rate)."""
     start = arm.read_state().seq
     wait_for(lambda: (arm.read_state().seq - start) % 65536 >= count, f"{count} new states")
+
+
+def ready_arm(bridge: BridgeProcess):
+    """A connected client arm on ``bridge``, reset to reach d0 seed 0 and at home (generator for a fixture)."""
+    from hypergoal.drivers.arm import ArmError
+    from hypergoal.drivers.registry import open_arm
+
+    arm = open_arm(bridge.config)
+    arm.connect()
+    try:
+        arm.wait_ready(20)
+    except ArmError:
+        pytest.fail(f"bridge did not become ready; its log:\n{bridge.log()}")
+    arm.reset_scene("reach", "d0", 0)
+    wait_for(lambda: not arm.estopped and arm.read_state().joint_pos_rad[0] == pytest.approx(0, abs=1e-3),
+             "the reset arm at home")
+    yield arm
+    arm.close()

@@ -22,12 +22,11 @@ from hypergoal import wire as w
 from hypergoal.can_wire import CanId, Group, encode_group
 from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm import ArmError
-from hypergoal.drivers.registry import open_arm
 from hypergoal.drivers.zenoh_session import open_session
 from hypergoal.robot import load_robot
 from hypergoal.sim_bridge.command_gate import Command, CommandGate
 from hypergoal.sim_bridge.socketcand import format_frame, parse_send, split_messages
-from tests.bridge_fixtures import TRANSPORTS, BridgeProcess, wait_for, wait_states, write_arm_config
+from tests.bridge_fixtures import TRANSPORTS, BridgeProcess, ready_arm, wait_for, wait_states, write_arm_config
 
 PANDA = load_robot("panda")
 HOME = np.asarray(PANDA.home_rad)
@@ -130,16 +129,7 @@ def bridge(request, tmp_path_factory):
 
 @pytest.fixture
 def arm(bridge):
-    arm = open_arm(bridge.config)
-    arm.connect()
-    try:
-        arm.wait_ready(20)
-    except ArmError:
-        pytest.fail(f"bridge did not become ready; its log:\n{bridge.log()}")
-    arm.reset_scene("reach", "d0", 0)
-    wait_for(lambda: not arm.estopped and arm.read_state().joint_pos_rad[0] == pytest.approx(0, abs=1e-3), "home")
-    yield arm
-    arm.close()
+    yield from ready_arm(bridge)
 
 
 def test_info_describes_the_robot_and_the_bridge(arm, bridge):

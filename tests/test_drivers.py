@@ -18,7 +18,7 @@ from hypergoal.drivers.registry import open_arm
 from hypergoal.drivers.zenoh_arm import ZenohArm
 from hypergoal.errors import ConfigError
 from hypergoal.robot import load_robot
-from tests.bridge_fixtures import TRANSPORTS, BridgeProcess, wait_for, wait_states, write_arm_config
+from tests.bridge_fixtures import TRANSPORTS, BridgeProcess, ready_arm, wait_for, wait_states, write_arm_config
 
 PANDA = load_robot("panda")
 HOME = np.asarray(PANDA.home_rad)
@@ -34,17 +34,7 @@ def bridge(request, tmp_path_factory):
 
 @pytest.fixture
 def arm(bridge):
-    arm = open_arm(bridge.config)
-    arm.connect()
-    try:
-        arm.wait_ready(20)
-    except ArmError:
-        pytest.fail(f"bridge did not become ready; its log:\n{bridge.log()}")
-    arm.reset_scene("reach", "d0", 0)
-    wait_for(lambda: not arm.estopped and arm.read_state().joint_pos_rad[0] == pytest.approx(0, abs=1e-3),
-             "the reset arm at home")
-    yield arm
-    arm.close()
+    yield from ready_arm(bridge)
 
 
 def stats_of(arm) -> dict:
