@@ -100,7 +100,7 @@ def _main(argv: list[str] | None) -> int:
     if args.variant is not None and args.bundle and policy.variant != args.variant:
         raise UsageError(f"--variant {args.variant} asks for another model than the {policy.variant} bundle "
                          f"{bundle}; drop --variant or give a {args.variant} bundle.")
-    policy._check_image(goal.image, f"goal image {args.goal}")
+    policy.check_image(goal.image, f"goal image {args.goal}")
     cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
     arm = build_arm(args, goal.scene)
     policy.check_arm(arm.robot)

@@ -129,7 +129,7 @@ class Policy:
             raise BundleError(f"the bundle's joints {list(names)} are not the {robot.name} arm's "
                               f"{list(robot.joint_names)}; use a bundle exported for this arm.")
 
-    def _check_image(self, image: np.ndarray, what: str) -> None:
+    def check_image(self, image: np.ndarray, what: str) -> None:
         if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.shape == self.image_shape):
             shape = getattr(image, "shape", None)
             raise GoalImageError(f"the {what} is {shape} {getattr(image, 'dtype', type(image).__name__)}, but the "
@@ -145,7 +145,7 @@ class Policy:
 
     def set_goal(self, image: np.ndarray) -> None:
         """Encode the goal image; per-goal variants compute theta here, once. Resets the episode state."""
-        self._check_image(image, "goal image")
+        self.check_image(image, "goal image")
         np.copyto(self._z_goal, self.encode(image))
         if self.conditioning == "per_goal":
             self._head.run()
@@ -162,7 +162,7 @@ class Policy:
         """One tick from the newest frame (H, W, 3) uint8, joint positions (J,) [rad] and gripper opening."""
         if not self._goal_set:
             raise RuntimeError("Policy.set_goal(image) must be called before step().")
-        self._check_image(image, "camera frame")
+        self.check_image(image, "camera frame")
         self.encode(image)
         s = self._s_norm[0]
         s[: self.joints] = joint_pos_rad
