@@ -1,7 +1,7 @@
 """hypergoal-run: drive the arm toward the arrangement a goal image shows.
 
-    hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal] [--max-steps N]
-                  [--rate-hz HZ] [--record DIR] [--json]
+    hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal|hyperzero|gcbc]
+                  [--max-steps N] [--rate-hz HZ] [--record DIR] [--json]
 
 With no --robot it runs on the embedded MuJoCo arm, on the scene named by goal.json (written next to the goal image
 by `hypergoal-sim goal`). Exit codes: 0 goal reached, 1 bad input or setup error (nothing moved), 2 usage,
@@ -20,6 +20,7 @@ import time
 from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.drivers.arm import Arm
 from hypergoal.errors import HypergoalError, UsageError
+from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.runtime.goal import default_bundle, load_goal
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.policy import Policy
@@ -74,8 +75,9 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--bundle", help="bundle folder from hypergoal-export (default: the one shipped for the task)")
     p.add_argument("--robot", default="sim", help="sim (in-process MuJoCo arm), zenoh, can, or a config/robots YAML")
     p.add_argument("--robot-id", default=None, help="robot id on the wire (default from the robot config)")
-    p.add_argument("--variant", choices=("full", "goal"), default=None,
-                   help="which shipped bundle to use (full: theta every step; goal: theta once per goal)")
+    p.add_argument("--variant", choices=tuple(VARIANT_GRAPHS), default=None,
+                   help="which shipped bundle to use (default: the task's first in models/index.yaml; full: theta "
+                        "every step, goal: theta once per goal)")
     p.add_argument("--max-steps", type=int, default=None, help="timeout in control ticks (exit 3)")
     p.add_argument("--rate-hz", type=float, default=None, help="control rate (default from the bundle)")
     p.add_argument("--record", default=None, help="folder for per-step telemetry, plot and video")
@@ -95,7 +97,7 @@ def _main(argv: list[str] | None) -> int:
         set_realtime_priority(args.rt_priority)
     goal = load_goal(args.goal)
     task = args.task or (goal.scene or {}).get("task")
-    bundle = args.bundle or default_bundle(task, args.variant or "full")
+    bundle = args.bundle or default_bundle(task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads)
     if args.variant is not None and args.bundle and policy.variant != args.variant:
         raise UsageError(f"--variant {args.variant} asks for another model than the {policy.variant} bundle "

@@ -1,6 +1,6 @@
 """hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
 
-    hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S [--variant full|goal] --out report.json
+    hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S [--variant full|goal|hyperzero|gcbc] --out report.json
 
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
@@ -24,6 +24,7 @@ import numpy as np
 
 from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.errors import UsageError
+from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.runtime.goal import default_bundle
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.plot import plot_distance
@@ -152,7 +153,8 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--difficulty", required=True, choices=("d0", "d1", "d2"))
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--seed", type=int, default=10000, help="first seed; keep clear of the training seeds")
-    p.add_argument("--variant", choices=("full", "goal"), default=None)
+    p.add_argument("--variant", choices=tuple(VARIANT_GRAPHS), default=None,
+                   help="which shipped bundle (default: the task's first in models/index.yaml)")
     p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
     p.add_argument("--perturb", choices=("none", "camera"), default="none",
                    help="camera: pixel noise, brightness and camera pose jitter (robustness column)")
@@ -163,7 +165,7 @@ def _main(argv: list[str] | None) -> int:
     args = p.parse_args(argv)
     if args.episodes < 1:
         raise UsageError("--episodes must be at least 1.")
-    bundle = args.bundle or default_bundle(args.task, args.variant or "full")
+    bundle = args.bundle or default_bundle(args.task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads)
     if args.variant and args.bundle and policy.variant != args.variant:
         raise UsageError(f"--variant {args.variant} does not match the {policy.variant} bundle {bundle}.")

@@ -13,7 +13,7 @@ import yaml
 
 from hypergoal.errors import HypergoalError
 
-#: models/index.yaml maps task -> variant -> bundle folder (relative to models/)
+#: models/index.yaml maps task -> variant -> bundle folder (relative to models/); a task's first entry is its default
 MODELS_INDEX = "index.yaml"
 
 
@@ -64,15 +64,19 @@ def models_dir() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
 
 
-def default_bundle(task: str | None, variant: str) -> Path:
-    """The shipped bundle for ``task`` and ``variant`` (models/index.yaml), or a clear error saying what to pass."""
+def default_bundle(task: str | None, variant: str | None = None) -> Path:
+    """The shipped bundle for ``task`` and ``variant`` (models/index.yaml; ``None``: the task's first, best-scoring
+    entry), or a clear error saying what to pass."""
     index_path = models_dir() / MODELS_INDEX
     index = yaml.safe_load(index_path.read_text()) if index_path.is_file() else {}
     if task is None:
         raise GoalInputError("no --bundle was given and the goal has no goal.json naming its task; pass --bundle "
                              "DIR (a folder written by hypergoal-export).")
-    folder = (index or {}).get(task, {}).get(variant)
+    shipped = (index or {}).get(task) or {}
+    folder = next(iter(shipped.values()), None) if variant is None else shipped.get(variant)
     if folder is None:
-        raise GoalInputError(f"no {variant} bundle ships for the task {task!r} yet; pass --bundle DIR (a folder "
+        which = "" if variant is None else f"{variant} "
+        others = f" (shipped for it: {', '.join(shipped)})" if shipped else ""
+        raise GoalInputError(f"no {which}bundle ships for the task {task!r}{others}; pass --bundle DIR (a folder "
                              f"written by hypergoal-export).")
     return models_dir() / folder

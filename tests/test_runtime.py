@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 from types import SimpleNamespace
 
 import cv2
@@ -385,7 +386,26 @@ def test_without_bundle_or_scene_the_message_says_what_to_pass(goal_png, tmp_pat
     empty.mkdir()
     proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(goal_png)],
                           capture_output=True, text=True, env={**os.environ, "HYPERGOAL_MODELS": str(empty)})
-    _assert_bad(proc, "no full bundle ships for the task 'reach'")
+    _assert_bad(proc, "no bundle ships for the task 'reach'")
+
+
+def test_the_index_first_entry_is_the_default_and_variant_picks_another(tiny, goal_png, tmp_path):
+    models = tmp_path / "models"
+    for variant in ("gcbc", "goal"):
+        shutil.copytree(tiny[variant][1], models / f"reach_{variant}")
+    (models / "index.yaml").write_text("reach:\n  gcbc: reach_gcbc\n  goal: reach_goal\n")
+    env = {**os.environ, "HYPERGOAL_MODELS": str(models)}
+    ran = {}
+    for extra in ([], ["--variant", "goal"]):
+        proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(goal_png), "--fast",
+                               "--max-steps", "3", "--json", *extra], capture_output=True, text=True, env=env)
+        assert proc.returncode == 3, proc.stderr
+        summary = json.loads(proc.stdout.strip().splitlines()[-1])
+        ran[tuple(extra)] = (summary["variant"], Path(summary["bundle"]).name)
+    assert ran == {(): ("gcbc", "reach_gcbc"), ("--variant", "goal"): ("goal", "reach_goal")}
+    proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(goal_png), "--variant",
+                           "full"], capture_output=True, text=True, env=env)
+    _assert_bad(proc, "no full bundle ships for the task 'reach' (shipped for it: gcbc, goal)")
 
 
 def test_manifest_reader_refuses_a_foreign_file(tmp_path):
