@@ -1,8 +1,10 @@
 #!/bin/bash
 # Train, export and evaluate the models of one task's results table (issue 7), one step after the other.
-#   [CONFIG=config/train/task.yaml] [ENCODER_FROM=runs/T_full/model.pt] bench/table_task.sh TASK "VARIANTS"
+#   [ENCODER_FROM=runs/T_full/model.pt] bench/table_task.sh TASK "VARIANTS"
 #   e.g. bench/table_task.sh pick_place "full gcbc goal hyperzero noshaping"
-# CONFIG defaults to config/train/task_chunk8.yaml (chunk of 8: it beat k = 1 in closed loop, see README).
+# A variant trains with config/train/task_chunk8.yaml (a chunk of 8: it beat k = 1 in closed loop, see README);
+# "noshaping" is the full variant with task_noshaping.yaml, and a "k1" suffix (fullk1, gcbck1, ...) the variant with
+# config/train/task.yaml (k = 1). Runs, bundles and reports are named <task>_<that name>.
 # The first variant trains the encoder (stage a); the others reuse it (--encoder-from) at the same policy budget,
 # except noshaping: its ablation is the encoder's latent shaping, so it always pretrains its own encoder.
 # ENCODER_FROM gives every variant (noshaping excepted) that run's encoder instead: it works as soon as that run has
@@ -20,7 +22,8 @@ for v in $variants; do
   run=runs/${task}_${v}; bundle=runs/bundles/${task}_${v}; mkdir -p $run logs docs/results
   case $v in
     noshaping) args="--variant full --config config/train/task_noshaping.yaml";;
-    *) args="--variant $v --config ${CONFIG:-config/train/task_chunk8.yaml}";;
+    *k1) args="--variant ${v%k1} --config config/train/task.yaml";;
+    *) args="--variant $v --config config/train/task_chunk8.yaml";;
   esac
   [ -n "$first" ] && [ $v != noshaping ] && args="$args --encoder-from $first"
   resume=""; [ -f $run/model.pt ] && resume="--resume"
