@@ -2,11 +2,12 @@
 
     python bench/results_table.py [--root docs/results] [--root runs/eval]
 
-Reads <root>/<task>_<variant>_<d>.json (the reports bench/table_task.sh keeps in docs/results, committed) and
-<root>/<task>_<variant>_<d>/report.json (hypergoal-eval's --out folders); a cell found twice takes the later root.
+Reads <root>/**/<task>_<variant>_<d>.json (the reports bench/table_task.sh keeps in docs/results, committed) and
+<root>/**/<task>_<variant>_<d>/report.json (hypergoal-eval's --out folders); a cell found twice takes the later root.
+Reports of a --perturb run (docs/results/camera/) fill a robustness column of their own, e.g. "d0, camera".
 
-One row per (task, variant): success rate per difficulty, then auto-success, detection accuracy and recall pooled
-over the difficulties, and the per-step compute median.
+One row per (task, variant): success rate per difficulty, then auto-success, detection accuracy, recall and
+precision pooled over the unperturbed difficulties, and the per-step compute median.
 """
 
 from __future__ import annotations
@@ -31,28 +32,34 @@ def main() -> None:
     args = p.parse_args()
     cells = defaultdict(dict)
     for root in args.root or ["docs/results"]:
-        for path in sorted(Path(root).glob("*.json")) + sorted(Path(root).glob("*/report.json")):
+        for path in sorted(Path(root).glob("**/*.json")):
             r = json.loads(path.read_text())
             name = path.stem if path.name != "report.json" else path.parent.name
             variant = name[len(r["task"]) + 1:].rsplit("_", 1)[0]
-            cells[(r["task"], variant)][r["difficulty"]] = r
-    print("| task | model | d0 | d1 | d2 | auto success | detection acc. | detection recall | step ms |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+            perturb = r.get("perturb", "none")
+            cells[(r["task"], variant)][r["difficulty"] if perturb == "none" else f"{r['difficulty']}, {perturb}"] = r
+    columns = ["d0", "d1", "d2", *sorted({c for by_d in cells.values() for c in by_d if "," in c})]
+    print(f"| task | model | {' | '.join(columns)} | auto success | detection acc. | detection recall | "
+          f"detection precision | step ms |")
+    print("| --- " * (len(columns) + 7) + "|")
     tasks = ["pick_place", "stack", "sweep", "drawer"]
     for (task, variant), by_d in sorted(cells.items(), key=lambda kv: (tasks.index(kv[0][0]) if kv[0][0] in tasks
                                                                        else 9, kv[0][0], ORDER.index(kv[0][1])
                                                                        if kv[0][1] in ORDER else 99)):
-        rates = [f"{by_d[d]['success_rate']:.2f}" if d in by_d else "–" for d in ("d0", "d1", "d2")]
-        reps = list(by_d.values())
+        rates = [f"{by_d[c]['success_rate']:.2f}" if c in by_d else "–" for c in columns]
+        reps = [r for c, r in by_d.items() if "," not in c]
+        if not reps:
+            continue
         n = sum(r["episodes"] for r in reps)
         pooled = lambda key: sum(r[key] * r["episodes"] for r in reps) / n  # noqa: E731
+        detected = sum((r["detection_recall"] or 0) * r["success_rate"] * r["episodes"] for r in reps)
         env_ok = sum(r["success_rate"] * r["episodes"] for r in reps)
-        recall = (sum((r["detection_recall"] or 0) * r["success_rate"] * r["episodes"] for r in reps) / env_ok
-                  if env_ok else None)
+        auto_ok = sum(r["auto_success_rate"] * r["episodes"] for r in reps)
+        ratio = lambda num, den: "–" if not den else f"{num / den:.2f}"  # noqa: E731
         step = sorted(r["step_ms_median"] for r in reps)[len(reps) // 2]
         print(f"| {task} | {NAMES.get(variant, variant)} | {' | '.join(rates)} | {pooled('auto_success_rate'):.2f} | "
-              f"{pooled('detection_accuracy'):.2f} | {'–' if recall is None else f'{recall:.2f}'} | {step:.2f} |")
-
+              f"{pooled('detection_accuracy'):.2f} | {ratio(detected, env_ok)} | {ratio(detected, auto_ok)} | "
+              f"{step:.2f} |")
 
 if __name__ == "__main__":
     main()
