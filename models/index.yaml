@@ -1,4 +1,9 @@
-# Shipped bundles: task -> variant -> folder under models/ (hypergoal-run and hypergoal-eval use these when no
-# --bundle is given). Each folder is a hypergoal-export bundle; its manifest.yaml says what it was trained on.
+# Shipped bundles: task -> variant -> folder under models/. hypergoal-run and hypergoal-eval use a task's first entry
+# when neither --bundle nor --variant is given. Each folder is a hypergoal-export bundle; its manifest.yaml says what
+# it was trained on; why each was chosen: README, "Closed-loop results" (reports in docs/results/).
 pick_place:
   full: pick_place_full
+stack:
+  gcbc: stack_gcbc
+drawer:
+  gcbc: drawer_gcbc

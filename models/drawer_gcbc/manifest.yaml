@@ -1,0 +1,237 @@
+format: hypergoal-bundle
+format_version: 1
+variant: gcbc
+conditioning: none
+opset: 17
+exporter: torchscript
+created_utc: '2026-12-14T13:20:17+00:00'
+checkpoint:
+  file: model.pt
+  sha256: 513702483f4542769f49ddd1f36eeb5673aaf9f57de0c41faafef33f74593bba
+  seed: 0
+  progress:
+    stage: 3
+    epoch: 12
+    step: 3576
+training:
+  tasks:
+  - drawer
+  difficulties:
+  - d0
+  - d1
+  - d2
+  demos: 600
+  frames: 84519
+graphs:
+  encoder:
+    file: encoder.onnx
+    inputs:
+      image:
+        shape:
+        - batch
+        - 128
+        - 128
+        - 3
+        dtype: uint8
+    outputs:
+      latent:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+    int8: false
+  proprio:
+    file: proprio.onnx
+    inputs:
+      proprio_norm:
+        shape:
+        - batch
+        - 8
+        dtype: float32
+    outputs:
+      proprio_embed:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+    int8: false
+  policy:
+    file: policy.onnx
+    inputs:
+      latent_prev:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      latent_current:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      latent_goal:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      proprio_embed_prev:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+      proprio_embed:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+    outputs:
+      action_norm:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+    int8: false
+image:
+  height_px: 128
+  width_px: 128
+  channels: 3
+  dtype: uint8
+  layout: HWC RGB
+  crop_px: null
+  size_px: 64
+  resize: block mean rounded half up
+  scale: 1/255
+latent_dim: 64
+proprio:
+  dim: 8
+  names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  - gripper
+  mean:
+  - -0.023273956030607224
+  - -0.04562412574887276
+  - 0.013747524470090866
+  - -2.553561210632324
+  - -0.028016021475195885
+  - 0.9387557506561279
+  - -0.3118981420993805
+  - 0.6972602009773254
+  std:
+  - 0.20140592753887177
+  - 0.2921380400657654
+  - 0.1972230225801468
+  - 0.20184485614299774
+  - 0.125601127743721
+  - 0.2703862488269806
+  - 1.0311161279678345
+  - 0.32041844725608826
+  embed_dim: 16
+action:
+  dim: 8
+  chunk: 8
+  names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  - gripper
+  units: joint targets [rad], gripper opening [0, 1]
+  mean:
+  - -0.02307022549211979
+  - -0.04582856968045235
+  - 0.01350767444819212
+  - -2.5536863803863525
+  - -0.028062796220183372
+  - 0.938185453414917
+  - -0.3137858808040619
+  - 0.6426990032196045
+  std:
+  - 0.20318150520324707
+  - 0.29506686329841614
+  - 0.1995224952697754
+  - 0.2029803842306137
+  - 0.12573540210723877
+  - 0.2711227238178253
+  - 1.0390493869781494
+  - 0.4208715558052063
+  ensemble_decay: 0.1
+policy_input:
+- latent_prev
+- latent_current
+- proprio_embed_prev
+- proprio_embed
+theta: null
+goal:
+  epsilon: 2.626023054122925
+  metric: euclidean
+  hold_ticks: 3
+  calibration:
+    epsilon: 2.626023054122925
+    accuracy: 1.0
+    recall: 1.0
+    specificity: 1.0
+    balanced_accuracy: 1.0
+    positives: 303
+    negatives: 1168
+    goal_distance_median: 0.04653212055563927
+    non_goal_distance_median: 9.348283767700195
+    demos: 20
+robot:
+  name: panda
+  joint_names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  joint_lower_rad:
+  - -2.8973
+  - -1.7628
+  - -2.8973
+  - -3.0718
+  - -2.8973
+  - -1.6573
+  - -2.8973
+  joint_upper_rad:
+  - 2.8973
+  - 1.7628
+  - 2.8973
+  - -0.0698
+  - 2.8973
+  - 2.1127
+  - 2.8973
+  joint_velocity_max_rad_s:
+  - 2.175
+  - 2.175
+  - 2.175
+  - 2.175
+  - 2.61
+  - 2.61
+  - 2.61
+  gripper_range:
+  - 0.0
+  - 1.0
+control:
+  rate_hz: 20.0
+parity:
+  samples: 64 frames of 20 held-out demos
+  fp32:
+    latent_max_abs: 3.2186508178710938e-06
+    theta_max_abs: null
+    action_norm_max_abs: 6.079673767089844e-06
+    joint_max_abs_rad: 2.2295580492937006e-06
+    joint_median_abs_rad: 6.193216961491999e-08
+files:
+  encoder.onnx: 7a2817a34a2bd10c13b25165a13e9d7ce228d1aea0f366a98c81516bc7a214e6
+  policy.onnx: 367d31321e5f7c6eb1072d55a35d4c7b3c7922dddb265c7dfcc444d881bda0ce
+  proprio.onnx: 110aa4299fb41744296c8923c6238fc344a35670f9942dd91c8a026970eccd29

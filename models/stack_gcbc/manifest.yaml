@@ -1,0 +1,237 @@
+format: hypergoal-bundle
+format_version: 1
+variant: gcbc
+conditioning: none
+opset: 17
+exporter: torchscript
+created_utc: '2026-12-14T13:01:26+00:00'
+checkpoint:
+  file: model.pt
+  sha256: cfe2877761fa2efe31076125d81df572df60c6f57b97aa4fb1998644df1d60ef
+  seed: 0
+  progress:
+    stage: 3
+    epoch: 12
+    step: 3816
+training:
+  tasks:
+  - stack
+  difficulties:
+  - d0
+  - d1
+  - d2
+  demos: 600
+  frames: 90397
+graphs:
+  encoder:
+    file: encoder.onnx
+    inputs:
+      image:
+        shape:
+        - batch
+        - 128
+        - 128
+        - 3
+        dtype: uint8
+    outputs:
+      latent:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+    int8: false
+  proprio:
+    file: proprio.onnx
+    inputs:
+      proprio_norm:
+        shape:
+        - batch
+        - 8
+        dtype: float32
+    outputs:
+      proprio_embed:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+    int8: false
+  policy:
+    file: policy.onnx
+    inputs:
+      latent_prev:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      latent_current:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      latent_goal:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+      proprio_embed_prev:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+      proprio_embed:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+    outputs:
+      action_norm:
+        shape:
+        - batch
+        - 64
+        dtype: float32
+    int8: false
+image:
+  height_px: 128
+  width_px: 128
+  channels: 3
+  dtype: uint8
+  layout: HWC RGB
+  crop_px: null
+  size_px: 64
+  resize: block mean rounded half up
+  scale: 1/255
+latent_dim: 64
+proprio:
+  dim: 8
+  names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  - gripper
+  mean:
+  - 0.001955649582669139
+  - 0.09391383081674576
+  - 0.0011581068392843008
+  - -2.3651468753814697
+  - -0.00010486401151865721
+  - 0.8914157748222351
+  - 0.005296421702951193
+  - 0.8055847883224487
+  std:
+  - 0.14567843079566956
+  - 0.2531886696815491
+  - 0.07066690921783447
+  - 0.10664329677820206
+  - 0.03450586274266243
+  - 0.20853187143802643
+  - 0.31984183192253113
+  - 0.22400355339050293
+  embed_dim: 16
+action:
+  dim: 8
+  chunk: 8
+  names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  - gripper
+  units: joint targets [rad], gripper opening [0, 1]
+  mean:
+  - 0.0019302633590996265
+  - 0.09372729808092117
+  - 0.0012904058676213026
+  - -2.3652491569519043
+  - -0.00016210743342526257
+  - 0.891400158405304
+  - 0.005359785631299019
+  - 0.6021084189414978
+  std:
+  - 0.1460064947605133
+  - 0.25622275471687317
+  - 0.07082568109035492
+  - 0.1068124920129776
+  - 0.03254805877804756
+  - 0.20989538729190826
+  - 0.32012438774108887
+  - 0.48946285247802734
+  ensemble_decay: 0.1
+policy_input:
+- latent_prev
+- latent_current
+- proprio_embed_prev
+- proprio_embed
+theta: null
+goal:
+  epsilon: 0.5598671436309814
+  metric: euclidean
+  hold_ticks: 3
+  calibration:
+    epsilon: 0.5598671436309814
+    accuracy: 0.9943793911007026
+    recall: 1.0
+    specificity: 0.993517017828201
+    balanced_accuracy: 0.9967585089141004
+    positives: 284
+    negatives: 1851
+    goal_distance_median: 0.04683152586221695
+    non_goal_distance_median: 7.948692798614502
+    demos: 20
+robot:
+  name: panda
+  joint_names:
+  - joint1
+  - joint2
+  - joint3
+  - joint4
+  - joint5
+  - joint6
+  - joint7
+  joint_lower_rad:
+  - -2.8973
+  - -1.7628
+  - -2.8973
+  - -3.0718
+  - -2.8973
+  - -1.6573
+  - -2.8973
+  joint_upper_rad:
+  - 2.8973
+  - 1.7628
+  - 2.8973
+  - -0.0698
+  - 2.8973
+  - 2.1127
+  - 2.8973
+  joint_velocity_max_rad_s:
+  - 2.175
+  - 2.175
+  - 2.175
+  - 2.175
+  - 2.61
+  - 2.61
+  - 2.61
+  gripper_range:
+  - 0.0
+  - 1.0
+control:
+  rate_hz: 20.0
+parity:
+  samples: 64 frames of 20 held-out demos
+  fp32:
+    latent_max_abs: 2.2649765014648438e-06
+    theta_max_abs: null
+    action_norm_max_abs: 5.662441253662109e-06
+    joint_max_abs_rad: 6.414267659238249e-07
+    joint_median_abs_rad: 4.0646114030096214e-08
+files:
+  encoder.onnx: 8171b5a88776b474bf0111a7d0aaf0c84826ae11b544c9fd698925edec7a7a45
+  policy.onnx: 9651e52531d8ea2b84ce48d2d962d5e28f9efa342d2d0712b8d39c4da7a3df8b
+  proprio.onnx: f0f2db1fb0dc098352bb49abc564ac65e91d008cbc3d66f59e610f86625cdeef
