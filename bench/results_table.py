@@ -17,6 +17,8 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
+
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model.
 ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
@@ -42,10 +44,12 @@ def main() -> None:
     print(f"| task | model | {' | '.join(columns)} | auto success | detection acc. | detection recall | "
           f"detection precision | step ms |")
     print("| --- " * (len(columns) + 7) + "|")
-    tasks = ["pick_place", "stack", "sweep", "drawer"]
-    for (task, variant), by_d in sorted(cells.items(), key=lambda kv: (tasks.index(kv[0][0]) if kv[0][0] in tasks
-                                                                       else 9, kv[0][0], ORDER.index(kv[0][1])
-                                                                       if kv[0][1] in ORDER else 99)):
+    def row_order(cell):
+        (task, variant), _ = cell
+        return (MANIPULATION_TASKS.index(task) if task in MANIPULATION_TASKS else len(MANIPULATION_TASKS), task,
+                ORDER.index(variant) if variant in ORDER else len(ORDER))
+
+    for (task, variant), by_d in sorted(cells.items(), key=row_order):
         rates = [f"{by_d[c]['success_rate']:.2f}" if c in by_d else "–" for c in columns]
         reps = [r for c, r in by_d.items() if "," not in c]
         if not reps:

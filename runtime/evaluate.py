@@ -1,6 +1,7 @@
 """hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
 
-    hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S [--variant full|goal|hyperzero|gcbc] --out report.json
+    hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S
+                   [--variant full|goal|hyperzero|gcbc] --out report.json
 
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
