@@ -180,3 +180,24 @@ def test_variants_can_share_one_pretrained_encoder(tmp_path, demos, config):
     assert enc and all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in enc)
     stages = [(h["stage"], "adopted_from" in h) for h in b["history"]]
     assert stages == [("pretrain", True), ("policy", False), ("policy", False)]
+
+
+def test_pretraining_can_continue_from_another_runs_encoder(tmp_path, demos, config):
+    source = tmp_path / "full.pt"
+    assert train("--data", demos, "--out", source, "--config", config, "--epochs", "1").returncode == 0
+    out = tmp_path / "longer.pt"
+    proc = train("--data", demos, "--out", out, "--config", config, "--variant", "gcbc", "--epochs", "1",
+                 "--pretrain-from", source)
+    assert proc.returncode == 0, proc.stderr
+    a, b = load_checkpoint(source), load_checkpoint(out)
+    enc = [k for k in a["state_dict"] if k.startswith("encoder.")]
+    # the encoder trained on from the source's weights: changed, and the history holds both runs' pretraining
+    assert enc and not all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in enc)
+    adopted = [h for h in b["history"] if "adopted_from" in h]
+    own = [h["stage"] for h in b["history"] if "adopted_from" not in h]
+    source_pretrain = [h for h in a["history"] if h["stage"] == "pretrain"]
+    assert len(adopted) == len(source_pretrain) > 0
+    assert own == ["pretrain"] * len(source_pretrain) + ["policy"]
+    both = train("--data", demos, "--out", tmp_path / "x.pt", "--config", config, "--encoder-from", source,
+                 "--pretrain-from", source)
+    assert both.returncode != 0 and "pass one" in both.stderr and not (tmp_path / "x.pt").exists()

@@ -22,6 +22,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true", help="continue the run saved at --out")
     p.add_argument("--encoder-from", type=Path, help="skip encoder pretraining: take the encoder of this checkpoint")
+    p.add_argument("--pretrain-from", type=Path,
+                   help="start encoder pretraining from this checkpoint's encoder and run the config's "
+                        "pretrain_epochs more (a longer-pretrained encoder without starting over)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out without --resume")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
@@ -32,6 +35,8 @@ def _main(argv: list[str] | None) -> int:
     for value, name in ((args.epochs, "--epochs"), (args.max_steps, "--max-steps")):
         if value is not None and value < 1:
             raise HypergoalError(f"{name} must be at least 1, got {value}.")
+    if args.encoder_from is not None and args.pretrain_from is not None:
+        raise HypergoalError("--encoder-from and --pretrain-from both name an encoder to start from; pass one.")
     if args.out.exists() and not (args.resume or args.force):
         raise HypergoalError(f"{args.out} already exists; pass --resume to continue it or --force to start over.")
     from hypergoal.training.config import load_train_config
@@ -39,7 +44,8 @@ def _main(argv: list[str] | None) -> int:
 
     cfg = load_train_config(args.config).with_overrides(variant=args.variant, policy_epochs=args.epochs)
     trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps,
-                      encoder_from=args.encoder_from)
+                      encoder_from=args.encoder_from or args.pretrain_from,
+                      keep_pretraining=args.pretrain_from is not None)
     summary = trainer.run()
     valid = summary["valid"]
     line = (f"{summary['variant']} model -> {args.out} after {summary['steps']} steps in {summary['seconds']:.0f} s"

@@ -48,7 +48,8 @@ def build_policy(cfg: TrainConfig, store_dims: dict[str, int]) -> GoalPolicy:
 
 class Trainer:
     def __init__(self, cfg: TrainConfig, data_paths: list[Path], out: Path, *, seed: int = 0, resume: bool = False,
-                 max_steps: int | None = None, progress_bar: bool = True, encoder_from: Path | None = None):
+                 max_steps: int | None = None, progress_bar: bool = True, encoder_from: Path | None = None,
+                 keep_pretraining: bool = False):
         self.cfg, self.out, self.seed, self.max_steps = cfg, out, seed, max_steps
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
@@ -74,10 +75,12 @@ class Trainer:
         if resume and out.exists():
             self._load(out)
         elif encoder_from is not None:
-            self._adopt_encoder(encoder_from)
+            self._adopt_encoder(encoder_from, keep_pretraining)
 
-    def _adopt_encoder(self, path: Path) -> None:
-        """Start from another run's pretrained encoder (stage a done), e.g. to compare variants on one encoder."""
+    def _adopt_encoder(self, path: Path, keep_pretraining: bool = False) -> None:
+        """Start from another run's pretrained encoder: stage (a) counts as done (to compare variants on one
+        encoder), or with ``keep_pretraining`` it runs the config's pretrain_epochs again from those weights (fresh
+        optimiser and learning-rate schedule) -- the adopted epochs stay in the history."""
         ckpt = load_checkpoint(path)
         if ckpt["progress"]["stage"] < 1:
             raise DataError(f"--encoder-from: {path} has not finished encoder pretraining; let it run further.")
@@ -88,8 +91,9 @@ class Trainer:
             raise DataError(f"--encoder-from: the encoder in {path} has other sizes than this config's; use the "
                             f"same encoder settings (latent_dim, encoder_channels, encoder_keypoints).")
         self.policy.load_state_dict({**own, **weights})
-        self.progress = Progress(stage=1, history=[{**h, "adopted_from": str(path)} for h in ckpt["history"]
-                                                   if h["stage"] == "pretrain"])
+        self.progress = Progress(stage=0 if keep_pretraining else 1,
+                                 history=[{**h, "adopted_from": str(path)} for h in ckpt["history"]
+                                          if h["stage"] == "pretrain"])
 
     # -- checkpoints -----------------------------------------------------------------------------------------------
     def _load(self, path: Path) -> None:
