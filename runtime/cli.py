@@ -21,7 +21,7 @@ from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.drivers.arm import Arm
 from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
-from hypergoal.runtime.goal import default_bundle, load_goal
+from hypergoal.runtime.goal import check_variant, default_bundle, load_goal
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.policy import Policy
 from hypergoal.runtime.recorder import Recorder
@@ -99,9 +99,7 @@ def _main(argv: list[str] | None) -> int:
     task = args.task or (goal.scene or {}).get("task")
     bundle = args.bundle or default_bundle(task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads)
-    if args.variant is not None and args.bundle and policy.variant != args.variant:
-        raise UsageError(f"--variant {args.variant} asks for another model than the {policy.variant} bundle "
-                         f"{bundle}; drop --variant or give a {args.variant} bundle.")
+    check_variant(args.variant, policy.variant, bundle)
     policy.check_image(goal.image, f"goal image {args.goal}")
     cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
     arm = build_arm(args, goal.scene)

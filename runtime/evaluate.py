@@ -26,7 +26,7 @@ import numpy as np
 from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
-from hypergoal.runtime.goal import default_bundle
+from hypergoal.runtime.goal import check_variant, default_bundle
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.plot import plot_distance
 from hypergoal.runtime.policy import Policy
@@ -168,8 +168,7 @@ def _main(argv: list[str] | None) -> int:
         raise UsageError("--episodes must be at least 1.")
     bundle = args.bundle or default_bundle(args.task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads)
-    if args.variant and args.bundle and policy.variant != args.variant:
-        raise UsageError(f"--variant {args.variant} does not match the {policy.variant} bundle {bundle}.")
+    check_variant(args.variant, policy.variant, bundle)
     start = time.monotonic()
     seeds = list(range(args.seed, args.seed + args.episodes))
     rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import yaml
 
-from hypergoal.errors import HypergoalError
+from hypergoal.errors import HypergoalError, UsageError
 
 #: models/index.yaml maps task -> variant -> bundle folder (relative to models/); a task's first entry is its default
 MODELS_INDEX = "index.yaml"
@@ -80,3 +80,10 @@ def default_bundle(task: str | None, variant: str | None = None) -> Path:
         raise GoalInputError(f"no {which}bundle ships for the task {task!r}{others}; pass --bundle DIR (a folder "
                              f"written by hypergoal-export).")
     return models_dir() / folder
+
+
+def check_variant(asked: str | None, bundle_variant: str, bundle: Path | str) -> None:
+    """A UsageError when ``--variant`` asks for another model than the ``--bundle`` given holds."""
+    if asked is not None and asked != bundle_variant:
+        raise UsageError(f"--variant {asked} asks for another model than the {bundle_variant} bundle {bundle}; "
+                         f"drop --variant or give a {asked} bundle.")
