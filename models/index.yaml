@@ -2,7 +2,7 @@
 # when neither --bundle nor --variant is given. Each folder is a hypergoal-export bundle; its manifest.yaml says what
 # it was trained on; why each was chosen: README, "Closed-loop results" (reports in docs/results/).
 pick_place:
-  full: pick_place_full
+  gcbc: pick_place_gcbc
 stack:
   gcbc: stack_gcbc
 drawer:

@@ -1,6 +1,6 @@
 """Policy: a verified bundle run with onnxruntime + numpy, one control tick at a time (DESIGN §2, §5).
 
-    policy = Policy.from_bundle("models/pick_place_full")
+    policy = Policy.from_bundle("models/pick_place_gcbc")
     policy.set_goal(goal_image)                     # z_goal; for per-goal variants also theta, once
     out = policy.step(image, joint_pos_rad, gripper) # -> PolicyOutput(joint_targets_rad, gripper, goal_distance)
 

@@ -29,6 +29,7 @@ from hypergoal.drivers.arm import ArmError
 from hypergoal.drivers.arm_config import load_arm_config
 from hypergoal.drivers.registry import open_arm
 from hypergoal.export.bundle import export_bundle
+from hypergoal.runtime.goal import default_bundle
 from hypergoal.runtime.recorder import read_steps
 from tests.bridge_fixtures import TRANSPORTS, WAIT_S, BridgeProcess, wait_for, wait_states, write_arm_config
 from tests.export_fixtures import make_checkpoint
@@ -36,7 +37,7 @@ from tests.export_fixtures import make_checkpoint
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = ROOT / "examples" / "pick_place" / "goal.png"
 SCENE = json.loads((GOAL.parent / "goal.json").read_text())  # pick_place d0 seed 10002: the shipped bundle's example
-SHIPPED = ROOT / "models" / "pick_place_full"
+SHIPPED = default_bundle("pick_place")  # the task's default in models/index.yaml
 LOOP = load_yaml(config_path("runtime.yaml"))  # obs_timeout_s, stop_timeout_s of hypergoal-run
 FRAME_BYTES = 128 * 128 * 3
 #: slack on top of a timeout for process teardown (sessions, the recorder's plot and video) on this busy machine

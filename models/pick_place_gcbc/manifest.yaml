@@ -1,18 +1,18 @@
 format: hypergoal-bundle
 format_version: 1
-variant: full
-conditioning: per_step
+variant: gcbc
+conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T11:31:47+00:00'
+created_utc: '2026-12-14T17:12:03+00:00'
 checkpoint:
   file: model.pt
-  sha256: 58c42b68e1be48c710a9da0f9575b8ae4db8053e8846f86b186a1140e11103b0
+  sha256: fcc69af269acb67858f9337d08ef82dfe928d7398313353074cc7e0e8456e7a8
   seed: 0
   progress:
     stage: 3
     epoch: 12
-    step: 3756
+    step: 13800
 training:
   tasks:
   - pick_place
@@ -20,8 +20,8 @@ training:
   - d0
   - d1
   - d2
-  demos: 600
-  frames: 88874
+  demos: 2200
+  frames: 326720
 graphs:
   encoder:
     file: encoder.onnx
@@ -55,9 +55,14 @@ graphs:
         - 16
         dtype: float32
     int8: false
-  hypernet:
-    file: hypernet.onnx
+  policy:
+    file: policy.onnx
     inputs:
+      latent_prev:
+        shape:
+        - batch
+        - 64
+        dtype: float32
       latent_current:
         shape:
         - batch
@@ -68,11 +73,21 @@ graphs:
         - batch
         - 64
         dtype: float32
-    outputs:
-      theta:
+      proprio_embed_prev:
         shape:
         - batch
-        - Concattheta_dim_1
+        - 16
+        dtype: float32
+      proprio_embed:
+        shape:
+        - batch
+        - 16
+        dtype: float32
+    outputs:
+      action_norm:
+        shape:
+        - batch
+        - 64
         dtype: float32
     int8: false
 image:
@@ -98,23 +113,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - -0.0023773799184709787
-  - 0.11535564064979553
-  - 0.0005878230440430343
-  - -2.3771562576293945
-  - -0.00011906465806532651
-  - 0.9249480366706848
-  - -0.009599713608622551
-  - 0.8069928884506226
+  - 0.0024515653494745493
+  - 0.11328048259019852
+  - 0.0015041056321933866
+  - -2.379589319229126
+  - 2.942840183095541e-05
+  - 0.9251753687858582
+  - 0.004210128914564848
+  - 0.8069135546684265
   std:
-  - 0.1844932734966278
-  - 0.2630908489227295
-  - 0.08605903387069702
-  - 0.10643863677978516
-  - 0.04176971688866615
-  - 0.2212129682302475
-  - 0.3689585030078888
-  - 0.22358620166778564
+  - 0.1860538125038147
+  - 0.26478320360183716
+  - 0.09020306169986725
+  - 0.1186293438076973
+  - 0.0447307713329792
+  - 0.22222280502319336
+  - 0.3873324990272522
+  - 0.22361095249652863
   embed_dim: 16
 action:
   dim: 8
@@ -130,64 +145,44 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - -0.002387844491750002
-  - 0.11543098092079163
-  - 0.0006750153843313456
-  - -2.3772857189178467
-  - -0.00015791502664797008
-  - 0.9249230027198792
-  - -0.009526803158223629
-  - 0.605213463306427
+  - 0.0024090593215078115
+  - 0.1132977083325386
+  - 0.0015221836511045694
+  - -2.3796963691711426
+  - -4.200586408842355e-05
+  - 0.9251129031181335
+  - 0.004217813257128
+  - 0.6049409508705139
   std:
-  - 0.18489307165145874
-  - 0.26621213555336
-  - 0.08652029186487198
-  - 0.10685934126377106
-  - 0.04046110436320305
-  - 0.2228112816810608
-  - 0.36894792318344116
-  - 0.48880478739738464
+  - 0.18648460507392883
+  - 0.267903208732605
+  - 0.09061909466981888
+  - 0.11904557794332504
+  - 0.043572574853897095
+  - 0.22389240562915802
+  - 0.38730403780937195
+  - 0.48886337876319885
   ensemble_decay: 0.1
 policy_input:
 - latent_prev
 - latent_current
 - proprio_embed_prev
 - proprio_embed
-theta:
-  dims:
-  - 160
-  - 256
-  - 256
-  - 64
-  activation: silu
-  size: 123456
-  layers:
-  - in: 160
-    out: 256
-    weight_offset: 0
-    bias_offset: 40960
-  - in: 256
-    out: 256
-    weight_offset: 41216
-    bias_offset: 106752
-  - in: 256
-    out: 64
-    weight_offset: 107008
-    bias_offset: 123392
+theta: null
 goal:
-  epsilon: 1.1102790832519531
+  epsilon: 1.065618634223938
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 1.1102790832519531
+    epsilon: 1.065618634223938
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 286
-    negatives: 1800
-    goal_distance_median: 0.05414929240942001
-    non_goal_distance_median: 6.764172077178955
+    positives: 280
+    negatives: 1802
+    goal_distance_median: 0.06805486232042313
+    non_goal_distance_median: 6.81491756439209
     demos: 20
 robot:
   name: panda
@@ -231,12 +226,12 @@ control:
 parity:
   samples: 64 frames of 20 held-out demos
   fp32:
-    latent_max_abs: 2.9802322387695312e-06
-    theta_max_abs: 1.9073486328125e-06
-    action_norm_max_abs: 5.602836608886719e-06
-    joint_max_abs_rad: 9.361813226860249e-07
-    joint_median_abs_rad: 2.8934405094105387e-08
+    latent_max_abs: 3.4570693969726562e-06
+    theta_max_abs: null
+    action_norm_max_abs: 6.67572021484375e-06
+    joint_max_abs_rad: 7.824455110494455e-07
+    joint_median_abs_rad: 3.3008824118496705e-08
 files:
-  encoder.onnx: 6c44775204eaee50668ff7b021da547a5d3517aa9a55a75ce5161bf04689ba16
-  hypernet.onnx: 16d89b0e8ee296fd5074475972bf955710e7702fe4469e7f1c06a4520e773b86
-  proprio.onnx: a2dd6beb7aa1720ceeb791a7f0b42e0b1d25621f6e35d3a552cce45a86014a15
+  encoder.onnx: 540113ee4c100496ed74dfe404fea2a541c615a84f5f91991663460b6fc92182
+  policy.onnx: cd8014ec92df642b6d15022011d4b5b4f61b259ef6545119e4d6155d12b730f0
+  proprio.onnx: 79ef5de508ba6e3d56ac7ac75aba8df45a36484d90bed5d968fe8873923e8607
