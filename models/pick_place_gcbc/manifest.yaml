@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T17:12:03+00:00'
+created_utc: '2026-12-14T17:42:56+00:00'
 checkpoint:
   file: model.pt
-  sha256: fcc69af269acb67858f9337d08ef82dfe928d7398313353074cc7e0e8456e7a8
+  sha256: 5231573c237e564fee9e7a921c4fa93518fa37bbe6a9fc5ed4e777ebf0d3951f
   seed: 0
   progress:
     stage: 3
-    epoch: 12
-    step: 13800
+    epoch: 48
+    step: 55200
 training:
   tasks:
   - pick_place
@@ -228,10 +228,10 @@ parity:
   fp32:
     latent_max_abs: 3.4570693969726562e-06
     theta_max_abs: null
-    action_norm_max_abs: 6.67572021484375e-06
-    joint_max_abs_rad: 7.824455110494455e-07
-    joint_median_abs_rad: 3.3008824118496705e-08
+    action_norm_max_abs: 9.655952453613281e-06
+    joint_max_abs_rad: 7.848940413168748e-07
+    joint_median_abs_rad: 4.168255784975372e-08
 files:
-  encoder.onnx: 540113ee4c100496ed74dfe404fea2a541c615a84f5f91991663460b6fc92182
-  policy.onnx: cd8014ec92df642b6d15022011d4b5b4f61b259ef6545119e4d6155d12b730f0
-  proprio.onnx: 79ef5de508ba6e3d56ac7ac75aba8df45a36484d90bed5d968fe8873923e8607
+  encoder.onnx: 1ed46aaf4295181a9c088ac5319899590300f6e604c50bae0b15cafcbe5db097
+  policy.onnx: a5c02b6be7058f1ad5a1ebea1ceef70cf8cb5d4fb81ed54eafefebc44d13af40
+  proprio.onnx: 38804f446050c3ba46f5b95bec2d026cb3e232e6605ff925e2bd137454a9aee9
