@@ -168,29 +168,34 @@ def test_checkpoint_that_would_run_code_is_refused(tmp_path):
     assert pickle  # pickle is what torch.load(weights_only=True) refuses to run
 
 
-def test_variants_can_share_one_pretrained_encoder(tmp_path, demos, config):
-    source = tmp_path / "full.pt"
+@pytest.fixture(scope="module")
+def source_run(tmp_path_factory, demos, config):
+    """A finished full-variant run whose encoder the next two tests start from."""
+    source = tmp_path_factory.mktemp("source") / "full.pt"
     assert train("--data", demos, "--out", source, "--config", config, "--epochs", "1").returncode == 0
-    out = tmp_path / "gcbc.pt"
-    proc = train("--data", demos, "--out", out, "--config", config, "--variant", "gcbc", "--epochs", "2",
-                 "--encoder-from", source)
+    return source
+
+
+def _train_from(source, out, demos, config, flag, epochs):
+    """Train gcbc from ``source`` via ``flag`` (--encoder-from or --pretrain-from).
+
+    Returns (source checkpoint, new checkpoint, the encoder's weight names)."""
+    proc = train("--data", demos, "--out", out, "--config", config, "--variant", "gcbc", "--epochs", str(epochs),
+                 flag, source)
     assert proc.returncode == 0, proc.stderr
     a, b = load_checkpoint(source), load_checkpoint(out)
-    enc = [k for k in a["state_dict"] if k.startswith("encoder.")]
+    return a, b, [k for k in a["state_dict"] if k.startswith("encoder.")]
+
+
+def test_variants_can_share_one_pretrained_encoder(tmp_path, demos, config, source_run):
+    a, b, enc = _train_from(source_run, tmp_path / "gcbc.pt", demos, config, "--encoder-from", epochs=2)
     assert enc and all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in enc)
     stages = [(h["stage"], "adopted_from" in h) for h in b["history"]]
     assert stages == [("pretrain", True), ("policy", False), ("policy", False)]
 
 
-def test_pretraining_can_continue_from_another_runs_encoder(tmp_path, demos, config):
-    source = tmp_path / "full.pt"
-    assert train("--data", demos, "--out", source, "--config", config, "--epochs", "1").returncode == 0
-    out = tmp_path / "longer.pt"
-    proc = train("--data", demos, "--out", out, "--config", config, "--variant", "gcbc", "--epochs", "1",
-                 "--pretrain-from", source)
-    assert proc.returncode == 0, proc.stderr
-    a, b = load_checkpoint(source), load_checkpoint(out)
-    enc = [k for k in a["state_dict"] if k.startswith("encoder.")]
+def test_pretraining_can_continue_from_another_runs_encoder(tmp_path, demos, config, source_run):
+    a, b, enc = _train_from(source_run, tmp_path / "longer.pt", demos, config, "--pretrain-from", epochs=1)
     # the encoder trained on from the source's weights: changed, and the history holds both runs' pretraining
     assert enc and not all(torch.equal(a["state_dict"][k], b["state_dict"][k]) for k in enc)
     adopted = [h for h in b["history"] if "adopted_from" in h]
@@ -198,6 +203,6 @@ def test_pretraining_can_continue_from_another_runs_encoder(tmp_path, demos, con
     source_pretrain = [h for h in a["history"] if h["stage"] == "pretrain"]
     assert len(adopted) == len(source_pretrain) > 0
     assert own == ["pretrain"] * len(source_pretrain) + ["policy"]
-    both = train("--data", demos, "--out", tmp_path / "x.pt", "--config", config, "--encoder-from", source,
-                 "--pretrain-from", source)
+    both = train("--data", demos, "--out", tmp_path / "x.pt", "--config", config, "--encoder-from", source_run,
+                 "--pretrain-from", source_run)
     assert both.returncode != 0 and "pass one" in both.stderr and not (tmp_path / "x.pt").exists()

@@ -81,14 +81,15 @@ class Trainer:
         """Start from another run's pretrained encoder: stage (a) counts as done (to compare variants on one
         encoder), or with ``keep_pretraining`` it runs the config's pretrain_epochs again from those weights (fresh
         optimiser and learning-rate schedule) -- the adopted epochs stay in the history."""
+        flag = "--pretrain-from" if keep_pretraining else "--encoder-from"
         ckpt = load_checkpoint(path)
         if ckpt["progress"]["stage"] < 1:
-            raise DataError(f"--encoder-from: {path} has not finished encoder pretraining; let it run further.")
+            raise DataError(f"{flag}: {path} has not finished encoder pretraining; let it run further.")
         prefixes = ("encoder.", "privileged_head.")
         weights = {k: v for k, v in ckpt["state_dict"].items() if k.startswith(prefixes)}
         own = self.policy.state_dict()
         if any(k not in own or own[k].shape != v.shape for k, v in weights.items()):
-            raise DataError(f"--encoder-from: the encoder in {path} has other sizes than this config's; use the "
+            raise DataError(f"{flag}: the encoder in {path} has other sizes than this config's; use the "
                             f"same encoder settings (latent_dim, encoder_channels, encoder_keypoints).")
         self.policy.load_state_dict({**own, **weights})
         self.progress = Progress(stage=0 if keep_pretraining else 1,
