@@ -25,4 +25,5 @@ expert:
   place_tolerance_m: 0.004 # let go once the object is this close to its goal
   place_max_s: 1.5         # ... or after this long
   noise_above_m: 0.09      # DART noise in free space only; contact happens below this height
+  miss_offset_m: 0.04      # hypergoal-collect --miss-fraction: the first grasp closes this far beside the object
 max_episode_s: 20.0        # [s] an expert episode is cut off after this much simulated time

@@ -99,6 +99,7 @@ class ExpertConfig:
     place_tolerance_m: float  # the object is let go once it is this close to its goal
     place_max_s: float        # ... or after this long
     noise_above_m: float      # DART noise only while the hand's target is this high above the table
+    miss_offset_m: float      # a demonstrated missed grasp (hypergoal-collect --miss-fraction) closes this far off
 
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> ExpertConfig:

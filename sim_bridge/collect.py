@@ -49,6 +49,16 @@ def _nonnegative_float(text: str) -> float:
     return value
 
 
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number from 0 to 1, got {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be a number from 0 to 1, got {text}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hypergoal-collect", description=__doc__.splitlines()[0])
     p.add_argument("--task", required=True, choices=list(TASKS))
@@ -60,6 +70,9 @@ def parser() -> argparse.ArgumentParser:
                    help=f"worker processes (default {DEFAULT_WORKERS})")
     p.add_argument("--action-noise", type=_nonnegative_float, default=0.0, metavar="SIGMA_RAD",
                    help="DART noise: the arm executes target + N(0, sigma) per joint; the clean target is stored")
+    p.add_argument("--miss-fraction", type=_fraction, default=0.0, metavar="F",
+                   help="fraction of demos whose first grasp closes beside the object (expert.miss_offset_m) and "
+                        "is then retried; those missed actions are stored with imitate = 0 (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
@@ -72,8 +85,9 @@ def _init_worker() -> None:
     _ARM = SimArm()
 
 
-def _run(job: tuple[str, str, int, float]):
-    """One (task, difficulty, seed, action_noise_rad) episode in a worker; None when Ctrl-C interrupted it."""
+def _run(job: tuple[str, str, int, float, float]):
+    """One (task, difficulty, seed, action_noise_rad, miss_fraction) episode in a worker; None when Ctrl-C
+    interrupted it."""
     from hypergoal.sim_bridge.episode import run_expert_episode
 
     try:
@@ -97,7 +111,8 @@ def _sigint_deferred():
 
 
 def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = DEFAULT_WORKERS,
-            action_noise_rad: float = 0.0, force: bool = False, progress: bool = True) -> dict:
+            action_noise_rad: float = 0.0, miss_fraction: float = 0.0, force: bool = False,
+            progress: bool = True) -> dict:
     """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``)."""
     from tqdm import tqdm
 
@@ -107,10 +122,11 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
     cfg = load_sim_config()
     env_args = {"env_name": task, "type": "hypergoal_mujoco", "env_kwargs": {
         "task": task, "difficulty": difficulty, "control_hz": cfg.control_hz, "camera": cfg.camera.name,
-        "image_size": [cfg.camera.height_px, cfg.camera.width_px], "action_noise_rad": action_noise_rad}}
+        "image_size": [cfg.camera.height_px, cfg.camera.width_px], "action_noise_rad": action_noise_rad,
+        "miss_fraction": miss_fraction, "miss_offset_m": cfg.expert.miss_offset_m}}
     writer = DemoWriter(out, env_args, force=force, split_seed=seed)
     max_attempts = MAX_ATTEMPTS_PER_DEMO * episodes + EXTRA_ATTEMPTS
-    jobs = [(task, difficulty, s, action_noise_rad) for s in range(seed, seed + max_attempts)]
+    jobs = [(task, difficulty, s, action_noise_rad, miss_fraction) for s in range(seed, seed + max_attempts)]
     attempted = discarded = 0
     start = time.monotonic()
     interrupted = False
@@ -172,14 +188,14 @@ def _finish(writer, task: str, difficulty: str, episodes: int, seed: int, attemp
     return {"out": str(writer.path), "task": task, "difficulty": difficulty, "episodes": stored, "attempted": attempted,
             "discarded": discarded, "samples": samples, "seconds": round(seconds, 2),
             "demos_per_min": round(60 * stored / max(seconds, 1e-9), 1), "interrupted": interrupted,
-            "action_noise_rad": action_noise_rad}
+            "action_noise_rad": action_noise_rad, "missed_grasps": writer.missed_grasps}
 
 
 def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
     try:
         summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out, workers=args.workers,
-                          action_noise_rad=args.action_noise, force=args.force)
+                          action_noise_rad=args.action_noise, miss_fraction=args.miss_fraction, force=args.force)
     except KeyboardInterrupt:
         print("interrupted before any demo finished; nothing was written.", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -1,7 +1,8 @@
 """Writes demos in the robomimic / MimicGen HDF5 layout (DESIGN §4), atomically.
 
 ``data/demo_K/obs/<key>`` per frame, ``data/demo_K/actions`` (T, 8), ``rewards`` (T,) (1 where the task is done),
-``dones`` (T,) (1 on the last frame), attrs ``num_samples``, ``seed``, ``target``; env metadata as JSON in
+``dones`` (T,) (1 on the last frame), ``imitate`` (T,) uint8 (0 for the actions of a demonstrated missed grasp,
+which training skips), attrs ``num_samples``, ``seed``, ``target``, ``missed_grasp``; env metadata as JSON in
 ``data.attrs["env_args"]``; ``mask/train`` and ``mask/valid`` list demo names (a ``VALID_FRACTION`` of them
 valid). The file is written under a temporary name and renamed into place by :meth:`DemoWriter.close`, so a reader
 never sees a half-written file.
@@ -45,16 +46,19 @@ class DemoWriter:
         self.split_seed = split_seed
         self.names: list[str] = []
         self.total = 0
+        self.missed_grasps = 0  # demos stored with a demonstrated missed grasp
 
     def add(self, ep: Episode) -> str:
         """Store one demo; returns its name (``demo_K``)."""
         name = f"demo_{len(self.names)}"
         grp = self.data.create_group(name)
         grp.attrs.update({"num_samples": ep.num_samples, "seed": ep.seed, "target": ep.target, "task": ep.task,
-                          "difficulty": ep.difficulty, "action_noise_rad": ep.action_noise_rad})
+                          "difficulty": ep.difficulty, "action_noise_rad": ep.action_noise_rad,
+                          "missed_grasp": ep.miss_offset_m is not None})
         grp.create_dataset("actions", data=ep.actions)
         grp.create_dataset("rewards", data=ep.success.astype(np.float32))
         grp.create_dataset("dones", data=(np.arange(ep.num_samples) == ep.num_samples - 1).astype(np.uint8))
+        grp.create_dataset("imitate", data=ep.imitate.astype(np.uint8))
         obs = grp.create_group("obs")
         obs.create_dataset(IMAGE_KEY, data=ep.images, chunks=(1, *ep.images.shape[1:]), compression="gzip",
                            compression_opts=IMAGE_GZIP_LEVEL)
@@ -62,6 +66,7 @@ class DemoWriter:
             obs.create_dataset(key, data=getattr(ep, key))
         self.names.append(name)
         self.total += ep.num_samples
+        self.missed_grasps += ep.miss_offset_m is not None
         self.file.flush()
         return name
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import mujoco
@@ -36,6 +36,8 @@ class Move:
 
     ``speed_m_s`` None means the config's ``speed_m_s``. With ``relative`` the points are offsets from where the
     hand is when the move starts (a relative move is never merged into the path of the moves before it).
+    ``grasp`` marks the descent onto an object about to be grasped (its last point is where the fingers close):
+    the move an :class:`Expert` with a ``miss_offset_m`` shifts to demonstrate a missed grasp.
     """
 
     points_m: tuple[tuple[float, float, float], ...]
@@ -43,6 +45,7 @@ class Move:
     gripper: float
     speed_m_s: float | None = None
     relative: bool = False
+    grasp: bool = False
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ def pick(object_site: str, grasp_z_m: float, hover_z_m: float, tries: int,
         x, y, _ = arm.data.site(object_site).xpos
         rot = arm.data.site(object_site).xmat.reshape(3, 3)
         yaw = nearest_equivalent_yaw(math.atan2(rot[1, 0], rot[0, 0]), math.pi / 2)
-        return [Move(((x, y, hover_z_m), (x, y, grasp_z_m)), yaw, gripper=1.0), Grip(0.0),
+        return [Move(((x, y, hover_z_m), (x, y, grasp_z_m)), yaw, gripper=1.0, grasp=True), Grip(0.0),
                 Replan(lambda now: held(now, yaw))]
 
     def held(arm, yaw: float) -> list:
@@ -237,16 +240,23 @@ class Expert:
 
     Moves are expanded into a trajectory when they are reached; :class:`Replan` and :class:`Servo` read the
     simulator state at that moment, so the expert reacts to where objects really are (in hand, pushed aside).
+
+    A demonstrated recovery: with ``miss_offset_m`` [m] every point of the first grasp descent (``Move.grasp``) is
+    shifted that far along the hand's x axis (across the closing direction of the fingers; the sign picks the side),
+    so the fingers close beside the object, on nothing, and the plan's retry (open, lift, approach again) is what
+    the demo shows. The actions of that shifted descent and of the closing
+    that follows are deliberate mistakes: :attr:`imitate` is False for them, True for every other action.
     """
 
-    def __init__(self, arm, plan: list):
+    def __init__(self, arm, plan: list, *, miss_offset_m: float | None = None):
         self.arm = arm
         self.cfg: ExpertConfig = arm.cfg.expert
         self.dt = arm.cfg.control_dt_s
         self.ik = TcpIK(arm.model, arm.robot.home_rad, self.cfg.ik_damping, self.cfg.ik_iterations)
         self.home = np.asarray(arm.robot.home_rad, dtype=float)
         self.plan = list(plan)
-        self.queue: list[tuple[np.ndarray, bool, float]] = []  # (action, hand held still, TCP target z [m])
+        # (action, hand held still, TCP target z [m], to be imitated)
+        self.queue: list[tuple[np.ndarray, bool, float, bool]] = []
         self.q = arm.joint_pos_rad()
         self.gripper = arm.gripper_opening()
         pos, rot = self.ik.forward(self.q)
@@ -255,7 +265,11 @@ class Expert:
         self._servo_ticks = 0
         #: whether the last action of :meth:`act` holds the hand still (gripper dwell, final settle)
         self.holding = False
+        #: whether the last action of :meth:`act` is one a policy should learn (False: a demonstrated mistake)
+        self.imitate = True
         self._target_z = float(self.pos[2])
+        self._miss_offset_m = miss_offset_m
+        self._missing = False  # between the shifted grasp descent and the end of the closing that follows it
 
     def act(self) -> np.ndarray | None:
         """The next action (8,): joint targets (7,) [rad] + gripper opening; None once the plan is done."""
@@ -263,13 +277,13 @@ class Expert:
             if self._servo is not None:
                 action = self._servo_step()
                 if action is not None:
-                    self.holding, self._target_z = False, float(self.pos[2])
+                    self.holding, self._target_z, self.imitate = False, float(self.pos[2]), True
                     return action
                 continue
             if not self.plan:
                 return None
             self._start(self.plan.pop(0))
-        action, self.holding, self._target_z = self.queue.pop(0)
+        action, self.holding, self._target_z, self.imitate = self.queue.pop(0)
         return action
 
     @property
@@ -285,11 +299,18 @@ class Expert:
             while self.plan and isinstance(self.plan[0], Move) and not self.plan[0].relative and \
                     (self.plan[0].gripper, self.plan[0].speed_m_s) == (seg.gripper, seg.speed_m_s):
                 chain.append(self.plan.pop(0))
-            self._move(chain)
+            if self._miss_offset_m is not None and chain[-1].grasp:
+                last = chain[-1]
+                shift = self._miss_offset_m * np.array([math.cos(last.yaw_rad), math.sin(last.yaw_rad), 0.0])
+                chain[-1] = replace(last, points_m=tuple(tuple(np.asarray(p) + shift) for p in last.points_m))
+                self._miss_offset_m, self._missing = None, True
+            self._move(chain, imitate=not self._missing)
         elif isinstance(seg, Grip):
             self.gripper = seg.gripper
             ticks = int(round((seg.dwell_s or self.cfg.grasp_dwell_s) / self.dt))
-            self.queue.extend((np.append(self.q, self.gripper), True, float(self.pos[2])) for _ in range(ticks))
+            self.queue.extend((np.append(self.q, self.gripper), True, float(self.pos[2]), not self._missing)
+                              for _ in range(ticks))
+            self._missing = False
         elif isinstance(seg, GoHome):
             self._go_home()
         elif isinstance(seg, Replan):
@@ -299,7 +320,7 @@ class Expert:
         else:
             raise TypeError(f"unknown plan segment {seg!r}; a plan holds Move, Grip, GoHome, Replan and Servo.")
 
-    def _move(self, chain: list[Move]) -> None:
+    def _move(self, chain: list[Move], imitate: bool = True) -> None:
         start = self.pos.copy()
         points = np.array([start] + [start * m.relative + p for m in chain for p in m.points_m], dtype=float)
         path = _smooth_path(points, self.cfg.blend_radius_m)
@@ -310,7 +331,7 @@ class Expert:
             target = np.array([np.interp(s, arc, path[:, k]) for k in range(3)])
             frac = s / arc[-1] if arc[-1] > 0 else 1.0
             self.q = self.ik.solve(self.q, target, yaw0 + (yaw1 - yaw0) * frac)
-            self.queue.append((np.append(self.q, chain[-1].gripper), False, float(target[2])))
+            self.queue.append((np.append(self.q, chain[-1].gripper), False, float(target[2]), imitate))
         self.pos, self.yaw, self.gripper = path[-1], yaw1, chain[-1].gripper
 
     def _servo_step(self) -> np.ndarray | None:
@@ -337,9 +358,9 @@ class Expert:
         for k in range(1, n + 1):
             u = k / n
             minimum_jerk = 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5
-            self.queue.append((np.append(self.q + delta * minimum_jerk, self.gripper), False, home_z))
+            self.queue.append((np.append(self.q + delta * minimum_jerk, self.gripper), False, home_z, True))
         settle = int(round(self.cfg.settle_s / self.dt))
-        self.queue.extend((np.append(self.home, self.gripper), True, home_z) for _ in range(settle))
+        self.queue.extend((np.append(self.home, self.gripper), True, home_z, True) for _ in range(settle))
         self.q = self.home.copy()
         pos, rot = self.ik.forward(self.q)
         self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])

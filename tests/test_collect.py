@@ -76,6 +76,7 @@ def test_stored_demo_equals_the_episode_its_seed_gives(demos):
     (["--difficulty", "d7"], 2, "invalid choice"),
     (["--episodes", "0"], 2, "must be at least 1"),
     (["--action-noise", "nan"], 2, "must be a number"),
+    (["--miss-fraction", "1.5"], 2, "must be a number from 0 to 1"),
 ])
 def test_bad_arguments_are_usage_errors(tmp_path, args, code, message):
     base = {"--task": "reach", "--difficulty": "d0", "--episodes": "1", "--out": str(tmp_path / "x.hdf5")}
@@ -159,3 +160,30 @@ def test_ctrl_c_during_a_write_waits_for_the_demo_to_be_whole():
             finished.append(True)  # the write goes on to its end
     assert finished == [True]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_missed_grasp_is_demonstrated_then_recovered_and_marked_not_to_imitate(tmp_path):
+    """--miss-fraction 1: the first descent closes beside the cube (nothing held), the expert opens, lifts and
+    grasps it on the retry; only the missed descent and its closing are stored with imitate = 0."""
+    out = tmp_path / "missed.hdf5"
+    proc = collect("--task", "pick_place", "--difficulty", "d1", "--episodes", "2", "--seed", "1000",
+                   "--out", str(out), "--miss-fraction", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["missed_grasps"] == 2
+    with h5py.File(out, "r") as f:
+        assert json.loads(f["data"].attrs["env_args"])["env_kwargs"]["miss_fraction"] == 1.0
+        demo = f["data/demo_0"]
+        imitate, grasp = demo["imitate"][:].astype(bool), demo["obs/grasp"][:, 0]
+        gripper_cmd, seed = demo["actions"][:, 7], int(demo.attrs["seed"])
+        assert demo.attrs["missed_grasp"] and demo["rewards"][-1] == 1.0
+    missed = np.flatnonzero(~imitate)
+    assert missed[0] == 0 and np.array_equal(missed, np.arange(missed.size))  # one block, from the first action
+    end = missed.size
+    assert 20 < end < 0.4 * len(imitate)
+    assert gripper_cmd[end - 1] == 0.0 and grasp[:end + 1].max() == 0.0  # closed, on nothing
+    assert gripper_cmd[end] == 1.0  # the first imitated action opens the hand again
+    assert grasp[end:].max() == 1.0  # ... and the retry holds the cube
+    with SimArm() as arm:  # same seed without the miss: nothing to skip, and the cube is held sooner
+        clean = run_expert_episode(arm, "pick_place", "d1", seed, record_images=False)
+    assert clean.imitate.all() and clean.miss_offset_m is None
+    assert np.flatnonzero(clean.grasp[:, 0])[0] < np.flatnonzero(grasp)[0] - 20

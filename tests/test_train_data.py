@@ -175,6 +175,26 @@ def test_iterate_split_visits_every_frame_once(tmp_path):
         assert batches[0]["actions"].shape == (len(batches[0]["idx_cur"]), 8, 8)
 
 
+def test_frames_marked_not_to_imitate_are_never_a_current_frame(tmp_path):
+    """A demo's ``imitate`` (a demonstrated missed grasp) drops those frames as samples, not as context."""
+    path = write_demos(tmp_path / "demos.hdf5", {k: make_demo(n, 100.0 * k) for k, n in enumerate([10, 12])})
+    with h5py.File(path, "r+") as f:
+        f["data/demo_1"].create_dataset("imitate", data=(np.arange(12) >= 5).astype(np.uint8))
+    store = DemoStore.load([path], DataConfig(image_size_px=8, valid_fraction=0.0))
+    assert store.summary()["frames_not_imitated"] == 5
+    np.testing.assert_array_equal(store.split_frames("train"), np.r_[0:10, 15:22])
+    stats = NormStats.from_store(store)  # from the imitated frames only
+    np.testing.assert_allclose(stats.action_mean[0], np.r_[0:10, 105:112].mean(), rtol=1e-6)
+    batch = sample_batch(store, stats, "train", 500, np.random.default_rng(0))
+    assert set(batch["idx_cur"]) == set(np.r_[0:10, 15:22].tolist())
+    assert 14 in batch["idx_prev"]  # the last missed frame is still the context of the first imitated one
+    with h5py.File(path, "r+") as f:
+        del f["data/demo_1/imitate"]
+        f["data/demo_1"].create_dataset("imitate", data=np.ones(11, np.uint8))
+    with pytest.raises(DataError, match="'imitate' of demo .* has shape"):
+        DemoStore.load([path], DataConfig(image_size_px=8, valid_fraction=0.0))
+
+
 def test_other_key_names_load_through_the_config(tmp_path):
     t = np.arange(6, dtype=np.float32)[:, None]
     demo = {"actions": np.tile(t, (1, 7)), "agentview_image": np.zeros((6, 84, 84, 3), np.uint8),

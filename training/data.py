@@ -122,6 +122,7 @@ class _DemoSource:
     action_dim: int
     proprio_dim: int
     privileged_dim: int | None  # None when one of the privileged keys is absent
+    has_imitate: bool           # the demo marks frames not to imitate (a demonstrated missed grasp)
 
 
 def _flat_dim(dataset: h5py.Dataset) -> int:
@@ -162,8 +163,13 @@ def _scan_demo(label: str, group: h5py.Group, cfg: DataConfig) -> _DemoSource:
         if obs[key].ndim == 0 or obs[key].shape[0] != length:
             raise DataError(f"obs {key!r} of demo {label} has shape {obs[key].shape} but the demo has {length} "
                             f"actions; the file is inconsistent, collect it again.")
+    imitate = group.get("imitate")
+    has_imitate = isinstance(imitate, h5py.Dataset)
+    if has_imitate and imitate.shape != (length,):
+        raise DataError(f"'imitate' of demo {label} has shape {imitate.shape} but the demo has {length} actions; "
+                        f"the file is inconsistent, collect it again.")
     return _DemoSource(
-        label=label, group=group, length=length, action_dim=_flat_dim(actions),
+        label=label, group=group, length=length, action_dim=_flat_dim(actions), has_imitate=has_imitate,
         proprio_dim=_flat_dim(obs[cfg.joint_key]) + _flat_dim(obs[cfg.gripper_key]),
         privileged_dim=sum(_flat_dim(obs[k]) for k in present) if has_privileged else None)
 
@@ -255,7 +261,9 @@ class DemoStore:
     images (N, S, S, 3) uint8 RGB at the training resolution; proprio (N, J+G) float32 = joint positions [rad]
     then gripper; actions (N, A) float32 as stored (7 joint targets [rad] + gripper command for our arm);
     privileged (N, P) float32 or None; demo_start, demo_length (D,) int64 frame offsets and counts;
-    demo_names "file:demo_K"; is_valid (D,) bool, the validation split; frame_demo (N,) int64 demo of each frame.
+    demo_names "file:demo_K"; is_valid (D,) bool, the validation split; imitate (N,) bool, False for the frames of
+    a demonstrated missed grasp (the file's ``imitate``; all True when it has none): they are never a sample's
+    current frame, only its context; frame_demo (N,) int64 demo of each frame.
     """
 
     cfg: DataConfig
@@ -268,6 +276,7 @@ class DemoStore:
     demo_length: np.ndarray
     demo_names: list[str]
     is_valid: np.ndarray
+    imitate: np.ndarray
     frame_demo: np.ndarray = field(init=False)
     _split_frames: dict[str, np.ndarray] = field(init=False, repr=False)
 
@@ -275,7 +284,8 @@ class DemoStore:
         self.frame_demo = np.repeat(np.arange(self.num_demos, dtype=np.int64), self.demo_length)
         self.is_valid.flags.writeable = False
         frame_valid = self.is_valid[self.frame_demo]
-        self._split_frames = {"train": np.flatnonzero(~frame_valid), "valid": np.flatnonzero(frame_valid)}
+        self._split_frames = {"train": np.flatnonzero(~frame_valid & self.imitate),
+                              "valid": np.flatnonzero(frame_valid & self.imitate)}
 
     @classmethod
     def load(cls, paths: Sequence[str | Path], cfg: DataConfig) -> DemoStore:
@@ -299,6 +309,7 @@ class DemoStore:
             proprio = np.empty((total, sources[0].proprio_dim), dtype=np.float32)
             actions = np.empty((total, sources[0].action_dim), dtype=np.float32)
             privileged = np.empty((total, sources[0].privileged_dim), dtype=np.float32) if has_privileged else None
+            imitate = np.ones(total, dtype=bool)
             for src, start in zip(sources, starts):
                 frames = slice(start, start + src.length)
                 try:
@@ -306,6 +317,8 @@ class DemoStore:
                     _resize_images(obs[cfg.image_key][()], cfg, images[frames])
                     proprio[frames] = _read_frames(obs, (cfg.joint_key, cfg.gripper_key), src.length)
                     actions[frames] = _read_frames(src.group, ("actions",), src.length)
+                    if src.has_imitate:
+                        imitate[frames] = _read_frames(src.group, ("imitate",), src.length)[:, 0] > 0
                     if privileged is not None:
                         privileged[frames] = _read_frames(obs, cfg.privileged_keys, src.length)
                 except OSError as err:
@@ -317,7 +330,7 @@ class DemoStore:
                                         f"or collect it again.")
         return cls(cfg=cfg, files=[str(p) for p in paths], images=images, proprio=proprio, actions=actions,
                    privileged=privileged, demo_start=starts, demo_length=lengths,
-                   demo_names=[src.label for src in sources],
+                   demo_names=[src.label for src in sources], imitate=imitate,
                    is_valid=_split_by_demo(len(sources), cfg.valid_fraction, cfg.split_seed))
 
     @property
@@ -347,7 +360,8 @@ class DemoStore:
         return 0 if self.privileged is None else self.privileged.shape[1]
 
     def split_frames(self, split: str) -> np.ndarray:
-        """Global indices (F,) int64 of every frame of the ``split`` ("train" or "valid") demos, in order."""
+        """Global indices (F,) int64 of every imitated frame of the ``split`` ("train" or "valid") demos, in
+        order."""
         if split not in SPLITS:
             raise DataError(f"unknown data split {split!r}; the splits are: {', '.join(SPLITS)}.")
         return self._split_frames[split]
@@ -355,6 +369,7 @@ class DemoStore:
     def summary(self) -> dict[str, Any]:
         """Plain-type description of the training data for a checkpoint."""
         return {"files": list(self.files), "demos": self.num_demos, "frames": self.num_frames,
+                "frames_not_imitated": int((~self.imitate).sum()),
                 "train_demos": int((~self.is_valid).sum()), "valid_demos": int(self.is_valid.sum()),
                 "image_size_px": self.cfg.image_size_px,
                 "crop_px": None if self.cfg.crop_px is None else list(self.cfg.crop_px),
