@@ -21,7 +21,7 @@ from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
 from hypergoal.export.graphs import build_graph
 from hypergoal.export.heldout import load_held_out, training_env
-from hypergoal.export.onnx_io import DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec
+from hypergoal.export.onnx_io import DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec, store_weights_fp16
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
                                 VARIANT_GRAPHS, sha256_file, write_manifest)
 from hypergoal.robot import RobotDescription, load_robot
@@ -35,6 +35,10 @@ PARITY_SAMPLES = 64
 CALIBRATION_DEMOS = 20
 #: --int8 refuses a bundle whose joint targets move further than this from the fp32 model's [rad]
 INT8_MAX_JOINT_ERROR_RAD = 0.01
+#: --fp16 (weights stored as float16, computed in float32) refuses a bundle whose joint targets move further [rad]
+FP16_MAX_JOINT_ERROR_RAD = 0.005
+#: the graphs whose weights --int8 and --fp16 shrink (the encoder's are few, and its pixels feed goal detection)
+SHRUNK_ROLES = ("hypernet", "hypernet_goal", "policy")
 
 
 class ExportError(HypergoalError):
@@ -108,12 +112,17 @@ def _robot_section(robot: RobotDescription) -> dict:
             "joint_velocity_max_rad_s": robot.joint_velocity_max_rad_s.tolist(), "gripper_range": [0.0, 1.0]}
 
 
-def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, opset: int = DEFAULT_OPSET,
-                  force: bool = False, dynamo: bool = False, epsilon: float | None = None, robot: str = "panda",
-                  int8_max_error_rad: float = INT8_MAX_JOINT_ERROR_RAD, log=print) -> ExportResult:
-    """Export ``checkpoint`` to the bundle folder ``out`` (see the module docstring); raises on any failure."""
+def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, fp16: bool = False,
+                  opset: int = DEFAULT_OPSET, force: bool = False, dynamo: bool = False, epsilon: float | None = None,
+                  robot: str = "panda", int8_max_error_rad: float = INT8_MAX_JOINT_ERROR_RAD,
+                  log=print) -> ExportResult:
+    """Export ``checkpoint`` to the bundle folder ``out`` (see the module docstring); raises on any failure.
+    ``int8`` quantises the weights of :data:`SHRUNK_ROLES` dynamically, ``fp16`` stores them as float16 (about half
+    the file, computed in float32); either is refused when it moves the joint targets beyond its bound."""
     start = time.monotonic()
     checkpoint, out = Path(checkpoint), Path(out)
+    if int8 and fp16:
+        raise ExportError("--int8 and --fp16 are two ways to shrink the same weights; pass one of them.")
     _check_out(out, force)
     ckpt = load_checkpoint(checkpoint)
     cfg, policy, stats = _load_policy(ckpt, checkpoint)
@@ -161,20 +170,20 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             raise ExportError(f"the fp32 bundle's actions differ from torch by {report['fp32']['action_norm_max_abs']:.2e}"
                               f" (normalised; the limit is {parity.FP32_ACTION_TOLERANCE:.0e}); no bundle was written, "
                               f"report this with the checkpoint.")
-        quantized = set()
-        if int8:
-            quantized = {role for role in roles if role in ("hypernet", "hypernet_goal", "policy")}
-            for role in quantized:
-                _quantize(fp32_paths[role])
-            report["int8"] = parity.compare(reference, parity.bundle_outputs(fp32_paths, variant, layout, stats, samples),
-                                            stats, cfg.data.chunk, arm.n_joints)
-            report["int8"]["limit_joint_max_abs_rad"] = int8_max_error_rad
-            log(f"parity int8: joints {report['int8']['joint_max_abs_rad']:.2e} rad max, "
-                f"{report['int8']['joint_median_abs_rad']:.2e} rad median (limit {int8_max_error_rad} rad max)")
-            if not report["int8"]["joint_max_abs_rad"] <= int8_max_error_rad:
-                raise ExportError(f"int8 quantisation moves joint targets by up to {report['int8']['joint_max_abs_rad']:.3f}"
-                                  f" rad, more than the {int8_max_error_rad} rad allowed; export in fp32 (without "
-                                  f"--int8) instead.")
+        shrunk = {role for role in roles if role in SHRUNK_ROLES} if int8 or fp16 else set()
+        if shrunk:
+            kind, limit = ("int8", int8_max_error_rad) if int8 else ("fp16", FP16_MAX_JOINT_ERROR_RAD)
+            for role in shrunk:
+                _quantize(fp32_paths[role]) if int8 else store_weights_fp16(fp32_paths[role])
+            report[kind] = parity.compare(reference, parity.bundle_outputs(fp32_paths, variant, layout, stats, samples),
+                                          stats, cfg.data.chunk, arm.n_joints)
+            report[kind]["limit_joint_max_abs_rad"] = limit
+            log(f"parity {kind}: joints {report[kind]['joint_max_abs_rad']:.2e} rad max, "
+                f"{report[kind]['joint_median_abs_rad']:.2e} rad median (limit {limit} rad max)")
+            if not report[kind]["joint_max_abs_rad"] <= limit:
+                what = "int8 quantisation" if int8 else "float16 weights"
+                raise ExportError(f"{what} moves joint targets by up to {report[kind]['joint_max_abs_rad']:.3f} rad, "
+                                  f"more than the {limit} rad allowed; export in fp32 (without --{kind}) instead.")
 
         calibration = None
         if demos:
@@ -193,7 +202,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
 
         for role in roles:
             graphs[role] = {"file": fp32_paths[role].name, **graph_io_spec(fp32_paths[role]),
-                            "int8": role in quantized}
+                            "int8": int8 and role in shrunk, "fp16_weights": fp16 and role in shrunk}
         control_hz = next((float(e["control_hz"]) for e in envs if "control_hz" in e), load_sim_config().control_hz)
         content = {
             "variant": variant, "conditioning": CONDITIONING[variant], "opset": opset,

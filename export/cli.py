@@ -1,6 +1,6 @@
 """hypergoal-export: a checkpoint becomes an ONNX bundle the torch-free runtime can run.
 
-    hypergoal-export run/model.pt --out bundle/ [--int8] [--opset N] [--force]
+    hypergoal-export run/model.pt --out bundle/ [--int8 | --fp16] [--opset N] [--force]
 
 Exit codes: 0 exported, 1 bad input or a failed check (nothing written), 2 usage.
 """
@@ -19,7 +19,11 @@ def _main(argv: list[str] | None) -> int:
     p = argparse.ArgumentParser(prog="hypergoal-export", description=__doc__.splitlines()[0])
     p.add_argument("checkpoint", help="model.pt written by hypergoal-train")
     p.add_argument("--out", required=True, help="bundle folder to write")
-    p.add_argument("--int8", action="store_true", help="dynamic int8 quantisation of the hypernetwork")
+    shrink = p.add_mutually_exclusive_group()
+    shrink.add_argument("--int8", action="store_true",
+                        help="dynamic int8 quantisation of the hypernetwork's (or GCBC policy's) weights")
+    shrink.add_argument("--fp16", action="store_true",
+                        help="store those weights as float16 (half the file; computed in float32)")
     p.add_argument("--int8-max-error-rad", type=float, default=INT8_MAX_JOINT_ERROR_RAD,
                    help="refuse an int8 bundle whose joint targets move further than this from fp32 [rad]")
     p.add_argument("--opset", type=int, default=DEFAULT_OPSET)
@@ -29,8 +33,8 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    result = export_bundle(args.checkpoint, args.out, int8=args.int8, opset=args.opset, force=args.force,
-                           dynamo=args.dynamo, epsilon=args.epsilon, robot=args.robot,
+    result = export_bundle(args.checkpoint, args.out, int8=args.int8, fp16=args.fp16, opset=args.opset,
+                           force=args.force, dynamo=args.dynamo, epsilon=args.epsilon, robot=args.robot,
                            int8_max_error_rad=args.int8_max_error_rad)
     size = sum(result.files.values())
     lines = [f"{result.variant} bundle in {result.out}: {', '.join(result.files)} ({size / 1e6:.1f} MB) "

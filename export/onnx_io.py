@@ -74,3 +74,36 @@ def graph_io_spec(path: Path) -> dict:
         return out
 
     return {"inputs": spec(model.graph.input), "outputs": spec(model.graph.output)}
+
+
+#: --fp16 stores float32 initializers with at least this many elements (the weight matrices) as float16
+FP16_MIN_ELEMENTS = 1024
+
+
+def store_weights_fp16(path: Path) -> int:
+    """Rewrite ``path`` so every float32 initializer of ``FP16_MIN_ELEMENTS`` or more is stored as float16 and
+    cast back to float32 by a Cast node in front of its users: the file shrinks by about half, the computation
+    stays float32 (onnxruntime folds the casts once, when the session opens). Returns the elements converted."""
+    import numpy as np
+    from onnx import helper, numpy_helper
+
+    model = onnx.load(str(path))
+    graph = model.graph
+    kept, casts, converted = [], [], 0
+    for init in graph.initializer:
+        if init.data_type != onnx.TensorProto.FLOAT or int(np.prod(init.dims)) < FP16_MIN_ELEMENTS:
+            kept.append(init)
+            continue
+        half = numpy_helper.from_array(numpy_helper.to_array(init).astype(np.float16), f"{init.name}__fp16")
+        kept.append(half)
+        casts.append(helper.make_node("Cast", [half.name], [init.name], to=onnx.TensorProto.FLOAT,
+                                      name=f"{init.name}__to_fp32"))
+        converted += int(np.prod(init.dims))
+    del graph.initializer[:]
+    graph.initializer.extend(kept)
+    nodes = casts + list(graph.node)  # the casts first: the graph stays topologically sorted
+    del graph.node[:]
+    graph.node.extend(nodes)
+    onnx.checker.check_model(model, full_check=True)
+    onnx.save(model, str(path))
+    return converted

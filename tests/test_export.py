@@ -168,6 +168,29 @@ def test_int8_reports_joint_error_and_refuses_beyond_its_bound(tmp_path, demos):
     assert not list(tmp_path.glob(".tight.partial*"))
 
 
+def test_fp16_halves_the_policy_graph_and_keeps_its_actions(tmp_path, demos, bundles):
+    """--fp16: the weights are stored as float16 (file about half), casts bring them back to float32; the
+    actions stay within a tight bound of the fp32 bundle's on fresh inputs; --int8 with it is a usage error."""
+    ckpt, fp32_folder, _ = bundles["gcbc"]
+    result = export_bundle(ckpt, tmp_path / "half", fp16=True, **QUIET)
+    err = result.parity["fp16"]["joint_max_abs_rad"]
+    assert 0 < err <= result.parity["fp16"]["limit_joint_max_abs_rad"] == 0.005
+    graphs = read_manifest(tmp_path / "half").raw["graphs"]
+    assert graphs["policy"]["fp16_weights"] is True and graphs["encoder"]["fp16_weights"] is False
+    half, full = tmp_path / "half" / "policy.onnx", fp32_folder / "policy.onnx"
+    assert 0.45 < half.stat().st_size / full.stat().st_size < 0.6
+    model = onnx.load(str(half))
+    assert any(i.data_type == onnx.TensorProto.FLOAT16 for i in model.graph.initializer)
+    assert any(n.op_type == "Cast" for n in model.graph.node)
+    feeds = {spec.name: np.random.default_rng(3).standard_normal((4, spec.shape[1])).astype(np.float32)
+             for spec in open_session(full).get_inputs()}
+    ours, reference = open_session(half).run(None, feeds)[0], open_session(full).run(None, feeds)[0]
+    assert ours.dtype == np.float32 and 0 < np.abs(ours - reference).max() < 1e-2
+    proc = _cli(ckpt, tmp_path / "both", "--int8", "--fp16")
+    assert proc.returncode == 2 and "not allowed with argument" in proc.stderr
+    assert not (tmp_path / "both").exists()
+
+
 def test_epsilon_separates_goal_frames_from_the_rest():
     rng = np.random.default_rng(0)
     d = np.concatenate([rng.uniform(0, 1, 50), rng.uniform(2, 5, 200)])
