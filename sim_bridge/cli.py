@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -38,11 +39,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def _check_out(path: Path, force: bool, suffix: str) -> None:
-    """Refuse a wrong suffix, an existing file without ``force`` and a folder that cannot be written."""
+    """Refuse a wrong suffix, an existing file without ``force`` and a folder that cannot be written; a missing
+    folder is made."""
     if path.suffix.lower() != suffix:
         raise HypergoalError(f"--out must end in {suffix}, got {path}; name a {suffix} file.")
     if path.exists() and not force:
         raise HypergoalError(f"{path} already exists; pass --force to overwrite it.")
+    with contextlib.suppress(OSError):  # a folder that cannot be made is reported below
+        path.parent.mkdir(parents=True, exist_ok=True)
     if not os.access(path.parent, os.W_OK):
         raise HypergoalError(f"cannot write into {path.parent}; choose a writable --out.")
 

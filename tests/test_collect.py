@@ -132,11 +132,11 @@ def test_ctrl_c_leaves_a_valid_file_or_nothing(tmp_path):
 
 
 def test_goal_command_writes_the_experts_final_frame(tmp_path):
-    out = tmp_path / "goal.png"
+    out = tmp_path / "examples" / "stack" / "goal.png"  # folders that do not exist yet are made
     proc = cli("hypergoal.sim_bridge.cli", "goal", "--task", "stack", "--difficulty", "d1", "--seed", "4",
                "--out", str(out), "--json")
     assert proc.returncode == 0, proc.stderr
-    meta = json.loads((tmp_path / "goal.json").read_text())
+    meta = json.loads((out.parent / "goal.json").read_text())
     assert (meta["task"], meta["difficulty"], meta["seed"]) == ("stack", "d1", 4)
     assert meta["camera"]["width_px"] == 128 and meta["camera"]["name"] == "front"
     image = cv2.cvtColor(cv2.imread(str(out)), cv2.COLOR_BGR2RGB)
