@@ -1,9 +1,10 @@
-"""Export benchmark: export time, bundle size, fp32 vs int8 per-step latency and action error, in one run.
+"""Export benchmark: export time, bundle size, fp32 vs int8 vs fp16 per-step latency and action error, in one run.
 
     python bench/bench_export.py [--checkpoint models/pick_place_d0_full.pt] [--dynamo]
 
-The int8 bundle quantises the hypernetwork's weights (dynamic quantisation); latency is one Policy.step (encode,
-theta, target MLP) at batch 1 on one thread, both bundles interleaved so machine noise hits them alike.
+The int8 bundle quantises the hypernetwork's weights (dynamic quantisation), the fp16 bundle stores them as
+float16 (computed in float32); latency is one Policy.step (encode, theta, target MLP) at batch 1 on one thread, the
+bundles interleaved so machine noise hits them alike.
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ def main() -> None:
     args = p.parse_args()
     rows, policies = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        kinds = [("fp32", {}), ("int8", {"int8": True})] + ([("fp32 dynamo", {"dynamo": True})] if args.dynamo else [])
+        kinds = [("fp32", {}), ("int8", {"int8": True}), ("fp16", {"fp16": True})]
+        kinds += [("fp32 dynamo", {"dynamo": True})] if args.dynamo else []
         for name, kw in kinds:
             start = time.monotonic()
             result = export_bundle(args.checkpoint, Path(tmp) / name.replace(" ", "_"), log=lambda *_: None, **kw)
-            parity = result.parity["int8" if kw.get("int8") else "fp32"]
+            parity = result.parity[next((k for k in ("int8", "fp16") if kw.get(k)), "fp32")]
             rows[name] = {"export_s": time.monotonic() - start, "bundle_mb": sum(result.files.values()) / 1e6,
                           "joint_err_max_rad": parity["joint_max_abs_rad"],
                           "joint_err_median_rad": parity["joint_median_abs_rad"],

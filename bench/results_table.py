@@ -22,7 +22,7 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried").
-ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbc2200e48", "gcbc1400", "gcbc2200", "gcbce48",
+ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmiss", "gcbc2200e48", "gcbc1400", "gcbc2200", "gcbce48",
          "gcbcpre12", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
@@ -30,6 +30,7 @@ NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet 
          "d0onlyk8": "full, 200 d0 demos only (default.yaml)", "gcbc1400": "GCBC, 1400 demos",
          "gcbc2200": "GCBC, 2200 demos", "gcbc2200e48": "GCBC, 2200 demos, 48 policy epochs",
          "gcbce48": "GCBC, 48 policy epochs",
+         "gcbcmiss": "GCBC, 2200 demos (~400 recover from a missed grasp), 48 policy epochs",
          "gcbcpre12": "GCBC, encoder pretrained 6 + 6 epochs"}
 
 

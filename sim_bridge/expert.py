@@ -244,8 +244,8 @@ class Expert:
     A demonstrated recovery: with ``miss_offset_m`` [m] every point of the first grasp descent (``Move.grasp``) is
     shifted that far along the hand's x axis (across the closing direction of the fingers; the sign picks the side),
     so the fingers close beside the object, on nothing, and the plan's retry (open, lift, approach again) is what
-    the demo shows. The actions of that shifted descent and of the closing
-    that follows are deliberate mistakes: :attr:`imitate` is False for them, True for every other action.
+    the demo shows. The actions of that shifted descent and of the closing that follows are deliberate mistakes:
+    :attr:`imitate` is False for them, True for every other action.
     """
 
     def __init__(self, arm, plan: list, *, miss_offset_m: float | None = None):
