@@ -177,6 +177,8 @@ def _main(argv: list[str] | None) -> int:
     header = {"bundle": str(bundle), "variant": policy.variant, "task": args.task, "difficulty": args.difficulty,
               "first_seed": args.seed, "perturb": args.perturb, "epsilon": policy.epsilon,
               "seconds": round(time.monotonic() - start, 1)}
+    if args.perturb == "camera":
+        header["camera_perturbation"] = dict(CAMERA_PERTURBATION)
     write_report(Path(args.out), header, summary, rollouts, policy.epsilon, policy.manifest.control_hz)
     lines = [f"{policy.variant} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
              f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "

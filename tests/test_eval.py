@@ -53,7 +53,7 @@ def test_goal_detection_counts_against_the_simulator(bundle, tmp_path):
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report["auto_success_rate"] == 1.0 and report["success_rate"] == 0.0
     assert report["detection_accuracy"] == 0.0 and report["detection_recall"] is None
-    assert report["perturb"] == "camera"
+    assert report["perturb"] == "camera" and report["camera_perturbation"]["pixel_noise_std"] == 4.0
 
 
 def test_summary_rates():
