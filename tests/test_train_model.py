@@ -146,6 +146,45 @@ def test_model_config_rejects_bad_values():
         ModelConfig.from_dict({"latnet_dim": 3})
 
 
+def test_photometric_jitter_draws_a_gain_per_image_and_pixel_noise():
+    from hypergoal.training.modules.encoders import photometric_jitter
+
+    g = torch.Generator().manual_seed(0)
+    image = torch.full((400, 3, 8, 8), 0.5)
+    assert photometric_jitter(image, 0.0, 0.0) is image
+    gains = photometric_jitter(image, 0.15, 0.0, g)[:, 0, 0, 0] / 0.5
+    assert gains.min() >= 0.85 - 1e-6 and gains.max() <= 1.15 + 1e-6 and gains.max() - gains.min() > 0.25
+    same = photometric_jitter(image, 0.15, 0.0, g)
+    assert torch.allclose(same, same[:, :1, :1, :1].expand_as(same))  # one gain per image, all of its pixels
+    noisy = photometric_jitter(image, 0.0, 4.0, g)
+    assert abs(float((noisy - 0.5).std()) * 255 - 4.0) < 0.1 and abs(float((noisy - 0.5).mean())) < 1e-3
+    assert photometric_jitter(torch.ones(2, 3, 4, 4), 0.5, 20.0, g).max() <= 1.0  # clipped like camera pixels
+
+
+def test_the_objective_jitters_images_only_while_training():
+    from hypergoal.training.config import LossConfig
+    from hypergoal.training.objective import Objective
+
+    images = torch.randint(0, 256, (4, 64, 64, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(2))
+    for brightness, noise, jittered in ((0.15, 4.0, True), (0.0, 0.0, False)):
+        objective = Objective(make_policy("gcbc"), LossConfig(), None, 0, brightness, noise).train()
+        assert (not torch.equal(objective._encode(images), objective._encode(images))) == jittered
+        objective.eval()
+        assert torch.equal(objective._encode(images), objective._encode(images))
+
+
+def test_training_config_reads_and_checks_the_photometric_augmentation():
+    from hypergoal.errors import ConfigError
+    from hypergoal.training.config import TrainConfig, load_train_config
+
+    raw = {**load_train_config().to_dict(), "augment_brightness": 0.15, "augment_pixel_noise_std": 4}
+    cfg = TrainConfig.from_dict(raw)
+    assert (cfg.augment_brightness, cfg.augment_pixel_noise_std) == (0.15, 4.0)
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ConfigError, match="augment_brightness must be in"):
+        TrainConfig.from_dict({**raw, "augment_brightness": 1.5})
+
+
 def test_the_kept_checkpoint_still_loads_and_acts():
     """models/pick_place_d0_full.pt (18/20 closed loop) must stay readable by the current code."""
     from pathlib import Path

@@ -75,28 +75,39 @@ class TrainConfig:
     losses: LossConfig
     stages: StageConfig
     augment_pad_px: int = 4
+    augment_brightness: float = 0.0       # image gain drawn per frame from 1 +- this (stages that see images)
+    augment_pixel_noise_std: float = 0.0  # Gaussian pixel noise [0-255 units]
     threads: int = 2
     val_batches: int = 8
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.augment_brightness < 1 and 0 <= self.augment_pixel_noise_std < 255):
+            raise ConfigError(f"augment_brightness must be in [0, 1) and augment_pixel_noise_std in [0, 255), got "
+                              f"{self.augment_brightness} and {self.augment_pixel_noise_std}.")
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any]) -> "TrainConfig":
         sections = {"data", "model", "optim", "losses", "stages"}
         scalars = {"augment_pad_px", "threads", "val_batches"}
-        unknown = set(raw) - sections - scalars
+        floats = {"augment_brightness", "augment_pixel_noise_std"}
+        unknown = set(raw) - sections - scalars - floats
         if unknown:
             raise ConfigError(f"unknown training settings {sorted(unknown)}; "
-                              f"settings are: {', '.join(sorted(sections | scalars))}.")
+                              f"settings are: {', '.join(sorted(sections | scalars | floats))}.")
         return cls(data=DataConfig.from_dict(raw.get("data") or {}),
                    model=ModelConfig.from_dict(raw.get("model") or {}),
                    optim=_section(OptimConfig, raw.get("optim"), "optim"),
                    losses=_section(LossConfig, raw.get("losses"), "losses"),
                    stages=_section(StageConfig, raw.get("stages"), "stages"),
-                   **{k: int(raw[k]) for k in scalars if k in raw})
+                   **{k: int(raw[k]) for k in scalars if k in raw},
+                   **{k: float(raw[k]) for k in floats if k in raw})
 
     def to_dict(self) -> dict[str, Any]:
         return {"data": self.data.to_dict(), "model": self.model.to_dict(),
                 "optim": vars(self.optim).copy(), "losses": vars(self.losses).copy(),
                 "stages": vars(self.stages).copy(), "augment_pad_px": self.augment_pad_px,
+                "augment_brightness": self.augment_brightness,
+                "augment_pixel_noise_std": self.augment_pixel_noise_std,
                 "threads": self.threads, "val_batches": self.val_batches}
 
     def with_overrides(self, *, variant: str | None = None, policy_epochs: int | None = None) -> "TrainConfig":

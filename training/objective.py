@@ -15,18 +15,19 @@ from torch import nn
 from hypergoal.training import losses
 from hypergoal.training.config import LossConfig
 from hypergoal.training.models.policy import GoalPolicy
-from hypergoal.training.modules.encoders import random_shift, to_float_image
+from hypergoal.training.modules.encoders import photometric_jitter, random_shift, to_float_image
 
 STAGES = ("pretrain", "policy", "finetune")
 
 
 class Objective(nn.Module):
     def __init__(self, policy: GoalPolicy, cfg: LossConfig, privileged_stats: tuple[torch.Tensor, torch.Tensor] | None,
-                 pad_px: int):
+                 pad_px: int, brightness: float = 0.0, pixel_noise_std: float = 0.0):
         super().__init__()
         self.policy = policy
         self.cfg = cfg
         self.pad_px = pad_px
+        self.brightness, self.pixel_noise_std = brightness, pixel_noise_std
         mean, scale = privileged_stats if privileged_stats is not None else (torch.zeros(0), torch.ones(0))
         self.register_buffer("privileged_mean", mean, persistent=False)
         self.register_buffer("privileged_scale", scale, persistent=False)
@@ -34,7 +35,7 @@ class Objective(nn.Module):
     def _encode(self, images: torch.Tensor) -> torch.Tensor:
         x = to_float_image(images)
         if self.training:
-            x = random_shift(x, self.pad_px)
+            x = random_shift(photometric_jitter(x, self.brightness, self.pixel_noise_std), self.pad_px)
         return self.policy.encoder(x)
 
     def forward(self, batch: dict[str, torch.Tensor], stage: str) -> dict[str, torch.Tensor]:

@@ -68,7 +68,8 @@ class Trainer:
             train = self.store.privileged[self.store.split_frames("train")]
             self.privileged_stats = (torch.from_numpy(train.mean(0).astype(np.float32)), torch.from_numpy(
                 np.maximum(train.std(0), PRIVILEGED_SCALE_FLOOR).astype(np.float32)))
-        self.objective = Objective(self.policy, cfg.losses, self.privileged_stats, cfg.augment_pad_px)
+        self.objective = Objective(self.policy, cfg.losses, self.privileged_stats, cfg.augment_pad_px,
+                                   cfg.augment_brightness, cfg.augment_pixel_noise_std)
         self.progress = Progress()
         self._resume_state: dict[str, Any] | None = None
         self.progress_bar = progress_bar and self.rank == 0

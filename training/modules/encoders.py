@@ -50,6 +50,21 @@ def to_float_image(image_uint8: torch.Tensor) -> torch.Tensor:
     return image_uint8.permute(0, 3, 1, 2).float().div_(255.0)
 
 
+def photometric_jitter(image: torch.Tensor, brightness: float, pixel_noise_std: float,
+                       generator: torch.Generator | None = None) -> torch.Tensor:
+    """What a real camera does to a frame, for augmentation: (B, 3, S, S) in [0, 1] times a gain drawn per image
+    from [1 - brightness, 1 + brightness], plus Gaussian noise of ``pixel_noise_std`` [0-255 units] per pixel,
+    clipped to [0, 1] (the degradations of ``SimArm``'s camera perturbation)."""
+    if brightness <= 0 and pixel_noise_std <= 0:
+        return image
+    b = image.shape[0]
+    gain = 1.0 + brightness * (2.0 * torch.rand(b, 1, 1, 1, generator=generator) - 1.0)
+    out = image * gain
+    if pixel_noise_std > 0:
+        out = out + torch.randn(image.shape, generator=generator) * (pixel_noise_std / 255.0)
+    return out.clamp(0.0, 1.0)
+
+
 def random_shift(image: torch.Tensor, pad_px: int, generator: torch.Generator | None = None) -> torch.Tensor:
     """Random-shift augmentation: pad by replicating edges, crop back at a random offset per sample."""
     if pad_px <= 0:
