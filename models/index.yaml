@@ -7,3 +7,5 @@ stack:
   gcbc: stack_gcbc
 drawer:
   gcbc: drawer_gcbc
+sweep:
+  gcbc: sweep_gcbc

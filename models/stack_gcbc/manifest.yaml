@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T13:01:26+00:00'
+created_utc: '2026-12-14T19:40:44+00:00'
 checkpoint:
   file: model.pt
-  sha256: cfe2877761fa2efe31076125d81df572df60c6f57b97aa4fb1998644df1d60ef
+  sha256: 5c79f698269d9f04241c989c8fcacadd44a3c9f9e012340a9e004cbb856151eb
   seed: 0
   progress:
     stage: 3
-    epoch: 12
-    step: 3816
+    epoch: 48
+    step: 56160
 training:
   tasks:
   - stack
@@ -20,8 +20,8 @@ training:
   - d0
   - d1
   - d2
-  demos: 600
-  frames: 90397
+  demos: 2200
+  frames: 332487
 graphs:
   encoder:
     file: encoder.onnx
@@ -40,6 +40,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: false
   proprio:
     file: proprio.onnx
     inputs:
@@ -55,6 +56,7 @@ graphs:
         - 16
         dtype: float32
     int8: false
+    fp16_weights: false
   policy:
     file: policy.onnx
     inputs:
@@ -90,6 +92,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: true
 image:
   height_px: 128
   width_px: 128
@@ -113,23 +116,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - 0.001955649582669139
-  - 0.09391383081674576
-  - 0.0011581068392843008
-  - -2.3651468753814697
-  - -0.00010486401151865721
-  - 0.8914157748222351
-  - 0.005296421702951193
-  - 0.8055847883224487
+  - -0.00033459364203736186
+  - 0.09590781480073929
+  - 0.0003495774290058762
+  - -2.3614120483398438
+  - -6.726971605530707e-06
+  - 0.8894546031951904
+  - -0.0017624296015128493
+  - 0.8052777647972107
   std:
-  - 0.14567843079566956
-  - 0.2531886696815491
-  - 0.07066690921783447
-  - 0.10664329677820206
-  - 0.03450586274266243
-  - 0.20853187143802643
-  - 0.31984183192253113
-  - 0.22400355339050293
+  - 0.14966073632240295
+  - 0.2556101679801941
+  - 0.07455063611268997
+  - 0.11727946996688843
+  - 0.03784551844000816
+  - 0.20819079875946045
+  - 0.3497399091720581
+  - 0.22407189011573792
   embed_dim: 16
 action:
   dim: 8
@@ -145,23 +148,23 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - 0.0019302633590996265
-  - 0.09372729808092117
-  - 0.0012904058676213026
-  - -2.3652491569519043
-  - -0.00016210743342526257
-  - 0.891400158405304
-  - 0.005359785631299019
-  - 0.6021084189414978
+  - -0.0003721355169545859
+  - 0.09558776021003723
+  - 0.000368382636224851
+  - -2.3615283966064453
+  - -7.278239354491234e-05
+  - 0.8894224762916565
+  - -0.0017703078920021653
+  - 0.6013845205307007
   std:
-  - 0.1460064947605133
-  - 0.25622275471687317
-  - 0.07082568109035492
-  - 0.1068124920129776
-  - 0.03254805877804756
-  - 0.20989538729190826
-  - 0.32012438774108887
-  - 0.48946285247802734
+  - 0.15012705326080322
+  - 0.25878793001174927
+  - 0.07482142001390457
+  - 0.11766141653060913
+  - 0.03610967472195625
+  - 0.20959332585334778
+  - 0.3500172793865204
+  - 0.48961329460144043
   ensemble_decay: 0.1
 policy_input:
 - latent_prev
@@ -170,19 +173,19 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 0.5598671436309814
+  epsilon: 0.6127429008483887
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 0.5598671436309814
-    accuracy: 0.9943793911007026
+    epsilon: 0.6127429008483887
+    accuracy: 0.9929411764705882
     recall: 1.0
-    specificity: 0.993517017828201
-    balanced_accuracy: 0.9967585089141004
-    positives: 284
-    negatives: 1851
-    goal_distance_median: 0.04683152586221695
-    non_goal_distance_median: 7.948692798614502
+    specificity: 0.9918478260869565
+    balanced_accuracy: 0.9959239130434783
+    positives: 285
+    negatives: 1840
+    goal_distance_median: 0.055012091994285583
+    non_goal_distance_median: 7.979447841644287
     demos: 20
 robot:
   name: panda
@@ -226,12 +229,19 @@ control:
 parity:
   samples: 64 frames of 20 held-out demos
   fp32:
-    latent_max_abs: 2.2649765014648438e-06
+    latent_max_abs: 2.86102294921875e-06
     theta_max_abs: null
-    action_norm_max_abs: 5.662441253662109e-06
-    joint_max_abs_rad: 6.414267659238249e-07
-    joint_median_abs_rad: 4.0646114030096214e-08
+    action_norm_max_abs: 2.822279930114746e-05
+    joint_max_abs_rad: 3.320734549561166e-06
+    joint_median_abs_rad: 6.68955593141618e-08
+  fp16:
+    latent_max_abs: 2.86102294921875e-06
+    theta_max_abs: null
+    action_norm_max_abs: 0.0017870664596557617
+    joint_max_abs_rad: 0.0001638748071854934
+    joint_median_abs_rad: 1.0829769053088967e-05
+    limit_joint_max_abs_rad: 0.005
 files:
-  encoder.onnx: 8171b5a88776b474bf0111a7d0aaf0c84826ae11b544c9fd698925edec7a7a45
-  policy.onnx: 9651e52531d8ea2b84ce48d2d962d5e28f9efa342d2d0712b8d39c4da7a3df8b
-  proprio.onnx: f0f2db1fb0dc098352bb49abc564ac65e91d008cbc3d66f59e610f86625cdeef
+  encoder.onnx: f28ce07fe8a11c6878a1c0558852215ad15fa34114f12d191a56e1519914c99c
+  policy.onnx: 3247620aa3562abeb8a81054e3cfa47192f109a649f493e574fc3310990d0297
+  proprio.onnx: eed22e801a9ed82198c5e5fb672cb5a096c8ecbfff4a4d58f205fa2b3717494d
