@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T17:42:56+00:00'
+created_utc: '2026-12-14T19:48:27+00:00'
 checkpoint:
   file: model.pt
-  sha256: 5231573c237e564fee9e7a921c4fa93518fa37bbe6a9fc5ed4e777ebf0d3951f
+  sha256: 29d1d1348eb6ee1d8c6bc1c5d1fa226db4cf428535d1d4f54b41a7ab1d8090e0
   seed: 0
   progress:
     stage: 3
     epoch: 48
-    step: 55200
+    step: 56352
 training:
   tasks:
   - pick_place
@@ -21,7 +21,7 @@ training:
   - d1
   - d2
   demos: 2200
-  frames: 326720
+  frames: 350601
 graphs:
   encoder:
     file: encoder.onnx
@@ -40,6 +40,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: false
   proprio:
     file: proprio.onnx
     inputs:
@@ -55,6 +56,7 @@ graphs:
         - 16
         dtype: float32
     int8: false
+    fp16_weights: false
   policy:
     file: policy.onnx
     inputs:
@@ -90,6 +92,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: true
 image:
   height_px: 128
   width_px: 128
@@ -113,23 +116,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - 0.0024515653494745493
-  - 0.11328048259019852
-  - 0.0015041056321933866
-  - -2.379589319229126
-  - 2.942840183095541e-05
-  - 0.9251753687858582
-  - 0.004210128914564848
-  - 0.8069135546684265
+  - 0.002761628944426775
+  - 0.12943561375141144
+  - 0.00156737572979182
+  - -2.375232458114624
+  - -3.188642585882917e-05
+  - 0.936326265335083
+  - 0.0047604539431631565
+  - 0.8050742745399475
   std:
-  - 0.1860538125038147
-  - 0.26478320360183716
-  - 0.09020306169986725
-  - 0.1186293438076973
-  - 0.0447307713329792
-  - 0.22222280502319336
-  - 0.3873324990272522
-  - 0.22361095249652863
+  - 0.1849946826696396
+  - 0.26308223605155945
+  - 0.09012120962142944
+  - 0.12458659708499908
+  - 0.045679282397031784
+  - 0.21933819353580475
+  - 0.3901398479938507
+  - 0.22473114728927612
   embed_dim: 16
 action:
   dim: 8
@@ -145,23 +148,23 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - 0.0024090593215078115
-  - 0.1132977083325386
-  - 0.0015221836511045694
-  - -2.3796963691711426
-  - -4.200586408842355e-05
-  - 0.9251129031181335
-  - 0.004217813257128
-  - 0.6049409508705139
+  - 0.0026786986272782087
+  - 0.1266065090894699
+  - 0.001576983486302197
+  - -2.375920057296753
+  - -7.704128074692562e-05
+  - 0.9345563054084778
+  - 0.0047309682704508305
+  - 0.6130325198173523
   std:
-  - 0.18648460507392883
-  - 0.267903208732605
-  - 0.09061909466981888
-  - 0.11904557794332504
-  - 0.043572574853897095
-  - 0.22389240562915802
-  - 0.38730403780937195
-  - 0.48886337876319885
+  - 0.18532395362854004
+  - 0.26689672470092773
+  - 0.09043010324239731
+  - 0.12442941218614578
+  - 0.044409170746803284
+  - 0.2213989794254303
+  - 0.38969799876213074
+  - 0.48705610632896423
   ensemble_decay: 0.1
 policy_input:
 - latent_prev
@@ -228,10 +231,17 @@ parity:
   fp32:
     latent_max_abs: 3.4570693969726562e-06
     theta_max_abs: null
-    action_norm_max_abs: 9.655952453613281e-06
-    joint_max_abs_rad: 7.848940413168748e-07
-    joint_median_abs_rad: 4.168255784975372e-08
+    action_norm_max_abs: 1.0013580322265625e-05
+    joint_max_abs_rad: 6.37313064544287e-07
+    joint_median_abs_rad: 4.3552145001513054e-08
+  fp16:
+    latent_max_abs: 3.4570693969726562e-06
+    theta_max_abs: null
+    action_norm_max_abs: 0.001373887062072754
+    joint_max_abs_rad: 0.00017132832726929337
+    joint_median_abs_rad: 1.372979113511974e-05
+    limit_joint_max_abs_rad: 0.005
 files:
-  encoder.onnx: 1ed46aaf4295181a9c088ac5319899590300f6e604c50bae0b15cafcbe5db097
-  policy.onnx: a5c02b6be7058f1ad5a1ebea1ceef70cf8cb5d4fb81ed54eafefebc44d13af40
-  proprio.onnx: 38804f446050c3ba46f5b95bec2d026cb3e232e6605ff925e2bd137454a9aee9
+  encoder.onnx: 174a84478bb7f12571e89655b91aae85850b505eb5ccf3c4aeeeb29cebaccca5
+  policy.onnx: a0301ab9c55848ca9aac7fd1ba245e0e42e9966ac3298bbd40b5cab96480ec3f
+  proprio.onnx: 696251773afd9736790b2d53cacd17c6c76ba09640d4bb9a3b1a73597dcb6173
