@@ -23,7 +23,7 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried").
 ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmiss", "gcbc2200e48", "gcbc1400", "gcbc2200", "gcbce48",
-         "gcbcpre12", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
+         "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
@@ -31,7 +31,8 @@ NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet 
          "gcbc2200": "GCBC, 2200 demos", "gcbc2200e48": "GCBC, 2200 demos, 48 policy epochs",
          "gcbce48": "GCBC, 48 policy epochs",
          "gcbcmiss": "GCBC, 2200 demos (~400 recover from a missed grasp), 48 policy epochs",
-         "gcbcpre12": "GCBC, encoder pretrained 6 + 6 epochs"}
+         "gcbcpre12": "GCBC, encoder pretrained 6 + 6 epochs",
+         "gcbccam": "GCBC, own encoder pretrained with photometric augmentation (task_chunk8_camera.yaml)"}
 
 
 def main() -> None:
