@@ -99,6 +99,8 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
         raise RuntimeError(f"the {task} expert planned no action for seed {seed}; its plan must hold a segment.")
     frames["success"][-1] = arm.success()  # judged on the state the last action left
     arrays = {k: np.asarray(v) for k, v in frames.items()}
+    if arrays["imitate"].all():  # the plan had no grasp to miss (sweep, drawer, reach)
+        miss_offset_m = None
     return Episode(task=task, difficulty=difficulty, seed=seed, target=arm.scene.target,
                    action_noise_rad=action_noise_rad, actions=arrays["actions"].astype(np.float32),
                    images=arrays["images"].astype(np.uint8), joint_pos=arrays["joint_pos"].astype(np.float32),

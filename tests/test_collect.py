@@ -187,3 +187,11 @@ def test_a_missed_grasp_is_demonstrated_then_recovered_and_marked_not_to_imitate
         clean = run_expert_episode(arm, "pick_place", "d1", seed, record_images=False)
     assert clean.imitate.all() and clean.miss_offset_m is None
     assert np.flatnonzero(clean.grasp[:, 0])[0] < np.flatnonzero(grasp)[0] - 20
+
+
+def test_a_task_without_a_grasp_is_unchanged_by_the_miss_fraction():
+    with SimArm() as arm:
+        plain = run_expert_episode(arm, "sweep", "d0", 3, record_images=False)
+        asked = run_expert_episode(arm, "sweep", "d0", 3, miss_fraction=1.0, record_images=False)
+    assert asked.imitate.all() and asked.miss_offset_m is None
+    assert np.array_equal(plain.actions, asked.actions)
