@@ -3,8 +3,8 @@
     python bench/eval_camera.py --pixel-noise-std 4 -- \\
         --bundle models/pick_place_gcbc --task pick_place --difficulty d0 --episodes 30 --out runs/diag/r.json
 
-The degradations given here replace runtime/evaluate.py's CAMERA_PERTURBATION (in this process only); those not
-given are off. Everything after "--" goes to hypergoal-eval unchanged, with --perturb camera added.
+The degradations given here take the place of runtime/evaluate.py's CAMERA_PERTURBATION; those not given are
+off. Everything after "--" goes to hypergoal-eval unchanged, with --perturb camera added.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ def main() -> int:
     p.add_argument("--pose-jitter-m", type=float, default=0.0, help="per-episode camera offset per axis [m] (+-)")
     p.add_argument("--pose-jitter-rad", type=float, default=0.0, help="per-episode camera rotation [rad] (+-)")
     args, rest = p.parse_known_args()
-    evaluate.CAMERA_PERTURBATION = {"pixel_noise_std": args.pixel_noise_std, "brightness": args.brightness,
-                                    "pose_jitter_m": args.pose_jitter_m, "pose_jitter_rad": args.pose_jitter_rad}
-    return evaluate.main([a for a in rest if a != "--"] + ["--perturb", "camera"])
+    camera = {"pixel_noise_std": args.pixel_noise_std, "brightness": args.brightness,
+              "pose_jitter_m": args.pose_jitter_m, "pose_jitter_rad": args.pose_jitter_rad}
+    return evaluate.main([a for a in rest if a != "--"] + ["--perturb", "camera"], camera_perturbation=camera)
 
 
 if __name__ == "__main__":

@@ -173,8 +173,9 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
         shrunk = {role for role in roles if role in SHRUNK_ROLES} if int8 or fp16 else set()
         if shrunk:
             kind, limit = ("int8", int8_max_error_rad) if int8 else ("fp16", FP16_MAX_JOINT_ERROR_RAD)
+            shrink = _quantize if int8 else store_weights_fp16
             for role in shrunk:
-                _quantize(fp32_paths[role]) if int8 else store_weights_fp16(fp32_paths[role])
+                shrink(fp32_paths[role])
             report[kind] = parity.compare(reference, parity.bundle_outputs(fp32_paths, variant, layout, stats, samples),
                                           stats, cfg.data.chunk, arm.n_joints)
             report[kind]["limit_joint_max_abs_rad"] = limit

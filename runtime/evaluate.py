@@ -14,6 +14,7 @@ time of the first rollouts). Exit codes: 0 done, 1 bad input, 2 usage.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -48,13 +49,14 @@ class Rollout:
 
 
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
-             perturb: bool = False, progress: bool = True) -> list[Rollout]:
-    """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps)."""
+             camera_perturbation: dict[str, float] | None = None, progress: bool = True) -> list[Rollout]:
+    """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
+    ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not."""
     from hypergoal.sim_bridge.episode import run_expert_episode
     from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
     from hypergoal.sim_bridge.sim_driver import InProcessSimArm
 
-    perturbation = CameraPerturbation(**CAMERA_PERTURBATION) if perturb else None
+    perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
     rollouts = []
     bar = _progress(len(seeds), f"{task} {difficulty}", progress)
     with SimArm() as goal_sim, SimArm(camera_perturbation=perturbation) as sim:
@@ -147,7 +149,7 @@ def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout]
                   solid=[r.env_success for r in rollouts[:PLOTTED_ROLLOUTS]])
 
 
-def _main(argv: list[str] | None) -> int:
+def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     p = argparse.ArgumentParser(prog="hypergoal-eval", description=__doc__.splitlines()[0])
     p.add_argument("--bundle", help="bundle folder (default: the one shipped for the task and variant)")
     p.add_argument("--task", required=True)
@@ -171,14 +173,15 @@ def _main(argv: list[str] | None) -> int:
     check_variant(args.variant, policy.variant, bundle)
     start = time.monotonic()
     seeds = list(range(args.seed, args.seed + args.episodes))
+    camera = dict(camera_perturbation) if args.perturb == "camera" else None
     rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,
-                        perturb=args.perturb == "camera", progress=not args.no_progress)
+                        camera_perturbation=camera, progress=not args.no_progress)
     summary = summarise(rollouts)
     header = {"bundle": str(bundle), "variant": policy.variant, "task": args.task, "difficulty": args.difficulty,
               "first_seed": args.seed, "perturb": args.perturb, "epsilon": policy.epsilon,
               "seconds": round(time.monotonic() - start, 1)}
-    if args.perturb == "camera":
-        header["camera_perturbation"] = dict(CAMERA_PERTURBATION)
+    if camera:
+        header["camera_perturbation"] = camera
     write_report(Path(args.out), header, summary, rollouts, policy.epsilon, policy.manifest.control_hz)
     lines = [f"{policy.variant} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
              f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "
@@ -188,8 +191,10 @@ def _main(argv: list[str] | None) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    return run_cli(_main, argv)
+def main(argv: list[str] | None = None, camera_perturbation: dict[str, float] = CAMERA_PERTURBATION) -> int:
+    """hypergoal-eval; ``camera_perturbation`` is what ``--perturb camera`` applies (bench/eval_camera.py changes
+    it)."""
+    return run_cli(functools.partial(_main, camera_perturbation=camera_perturbation), argv)
 
 
 if __name__ == "__main__":

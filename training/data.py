@@ -318,7 +318,7 @@ class DemoStore:
                     proprio[frames] = _read_frames(obs, (cfg.joint_key, cfg.gripper_key), src.length)
                     actions[frames] = _read_frames(src.group, ("actions",), src.length)
                     if src.has_imitate:
-                        imitate[frames] = _read_frames(src.group, ("imitate",), src.length)[:, 0] > 0
+                        imitate[frames] = src.group["imitate"][()] > 0
                     if privileged is not None:
                         privileged[frames] = _read_frames(obs, cfg.privileged_keys, src.length)
                 except OSError as err:
