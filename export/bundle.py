@@ -32,7 +32,7 @@ from hypergoal.training.data import NormStats
 from hypergoal.training.trainer import build_policy
 
 PARITY_SAMPLES = 64
-CALIBRATION_DEMOS = 20
+CALIBRATION_DEMOS = 60  # spread over the validation split: every difficulty gets its start scenes as negatives
 #: --int8 refuses a bundle whose joint targets move further than this from the fp32 model's [rad]
 INT8_MAX_JOINT_ERROR_RAD = 0.01
 #: --fp16 (weights stored as float16, computed in float32) refuses a bundle whose joint targets move further [rad]

@@ -1,9 +1,11 @@
 """Goal threshold epsilon: "done" when the latent distance d(z_t, z_goal) < epsilon (DESIGN §2).
 
 Calibrated on held-out demos with each demo's final frame as its goal image. A frame is a positive when the task
-is done (the stored success signal) and the arm has settled where it ends (every joint within
+is done (the stored success signal) and the arm is at rest where it ends (every joint within
 ``SETTLE_TOLERANCE_RAD`` of its final position): what the goal image shows. A frame is a negative while the task is
-not done. Frames in between (done, arm still on its way home) are left out. Without a stored success signal the
+not done -- the hardest are the first frames, the arm at home as in the goal image but the objects where the scene
+started. Frames in between (done, arm still on its way home) are left out: with them as positives (a 0.05 rad
+tolerance) the threshold on stack sat above those first frames and the runtime said "goal" before the arm moved. Without a stored success signal the
 last ``FALLBACK_TAIL`` of each demo are the positives and its first half the negatives.
 
 epsilon maximises balanced accuracy (mean of recall and specificity); where several thresholds tie, it is the
@@ -16,7 +18,7 @@ import numpy as np
 
 from hypergoal.export.heldout import HeldOutDemo
 
-SETTLE_TOLERANCE_RAD = 0.05
+SETTLE_TOLERANCE_RAD = 0.02
 FALLBACK_TAIL = 0.05
 
 

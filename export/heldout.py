@@ -36,10 +36,21 @@ def training_env(files: list[str]) -> list[dict]:
     return envs
 
 
+def spread(names: list[str], count: int) -> list[str]:
+    """``count`` names evenly spaced over ``names`` (all of them when there are fewer), in order.
+
+    The validation split is listed file by file, so its first names are all from the first file (the easiest
+    difficulty); evenly spaced ones cover every file the model was trained on."""
+    if len(names) <= count:
+        return list(names)
+    return [names[i] for i in np.linspace(0, len(names) - 1, count).round().astype(int)]
+
+
 def load_held_out(summary: dict, cfg: DataConfig, max_demos: int) -> list[HeldOutDemo]:
-    """Up to ``max_demos`` of the checkpoint's validation demos whose files are still readable here."""
+    """Up to ``max_demos`` of the checkpoint's validation demos, spread over its files, whose files are still
+    readable here."""
     demos = []
-    for label in summary.get("valid_demo_names", [])[:max_demos]:
+    for label in spread(summary.get("valid_demo_names", []), max_demos):
         file, _, demo = label.rpartition(":")
         if not Path(file).is_file():
             continue

@@ -12,7 +12,8 @@ import torch
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.export.calibrate import choose_epsilon
+from hypergoal.export.calibrate import SETTLE_TOLERANCE_RAD, choose_epsilon, demo_labels
+from hypergoal.export.heldout import HeldOutDemo, spread
 from hypergoal.manifest import VARIANT_GRAPHS, BundleError, read_manifest, sha256_file
 from hypergoal.runtime.sessions import open_session
 from hypergoal.theta import mlp_forward
@@ -200,6 +201,31 @@ def test_epsilon_separates_goal_frames_from_the_rest():
     d[:5] = 3.0  # five goal frames far away: they cannot all be recalled without losing many negatives
     report = choose_epsilon(d, y)
     assert report["recall"] == pytest.approx(0.9) and report["specificity"] == 1.0
+
+
+def test_goal_frames_are_those_with_the_task_done_and_the_arm_at_rest():
+    # 10 frames: the arm leaves home, the task is done from frame 4, the arm comes back home and is at rest at the end
+    offset_rad = np.array([0.0, 0.3, 0.6, 0.3, 0.1, 0.04, 0.015, 0.005, 0.0, 0.0])
+    proprio = np.zeros((10, 8), np.float32)
+    proprio[:, :7] = offset_rad[:, None]
+    done = np.arange(10) >= 4
+    demo = HeldOutDemo("d", np.zeros((10, 4, 4, 3), np.uint8), proprio, done)
+    labels = demo_labels(demo, joints=7)
+    # not done -> negative, even frame 0 with the arm exactly where it ends (the hardest negative);
+    # done but 0.1 / 0.04 rad from rest -> left out; done and within the tolerance -> goal
+    assert SETTLE_TOLERANCE_RAD < 0.04
+    assert labels.tolist() == [0, 0, 0, 0, -1, -1, 1, 1, 1, 1]
+
+
+def test_calibration_demos_are_spread_over_every_training_file():
+    # the validation split is listed file by file (d0 first): the first 20 names of a 3-file split were all d0/d1,
+    # so d2's start scenes never reached the threshold; evenly spaced names cover each file
+    names = [f"data/t_d{d}.hdf5:demo_{i}" for d in range(3) for i in range(40)]
+    picked = spread(names, 12)
+    assert len(picked) == 12 and len(set(picked)) == 12 and picked[0] == names[0] and picked[-1] == names[-1]
+    assert [sum(n.startswith(f"data/t_d{d}") for n in picked) for d in range(3)] == [4, 4, 4]
+    assert picked == sorted(picked, key=names.index)
+    assert spread(names[:5], 12) == names[:5]
 
 
 def test_calibration_on_demos_is_recorded(bundles):
