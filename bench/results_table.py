@@ -21,9 +21,10 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
-# rows are the levers tried on GCBC (README "What was tried").
-ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmiss", "gcbc2200e48", "gcbc1400", "gcbc2200", "gcbce48",
-         "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
+# rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
+# threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file).
+ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbc2200e48cal", "gcbc2200e48",
+         "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre2200", "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
@@ -32,6 +33,10 @@ NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet 
          "gcbce48": "GCBC, 48 policy epochs",
          "gcbcmiss": "GCBC, 2200 demos (~400 recover from a missed grasp), 48 policy epochs",
          "gcbcpre12": "GCBC, encoder pretrained 6 + 6 epochs",
+         "gcbcmisscal": "GCBC, as the row below, goal threshold recalibrated",
+         "gcbc2200e48cal": "GCBC, 2200 demos, 48 policy epochs, goal threshold recalibrated",
+         "gcbc1400e48": "GCBC, 1400 demos, 48 policy epochs",
+         "gcbcpre2200": "GCBC, 2200 demos (recovery), encoder pretrained 6 + 1 epoch on them, 48 policy epochs",
          "gcbccam": "GCBC, own encoder pretrained with photometric augmentation (task_chunk8_camera.yaml)"}
 
 

@@ -4,7 +4,7 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T19:48:27+00:00'
+created_utc: '2026-12-14T21:12:26+00:00'
 checkpoint:
   file: model.pt
   sha256: 29d1d1348eb6ee1d8c6bc1c5d1fa226db4cf428535d1d4f54b41a7ab1d8090e0
@@ -173,20 +173,20 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 1.065618634223938
+  epsilon: 0.6299691796302795
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 1.065618634223938
+    epsilon: 0.6299691796302795
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 280
-    negatives: 1802
-    goal_distance_median: 0.06805486232042313
-    non_goal_distance_median: 6.81491756439209
-    demos: 20
+    positives: 655
+    negatives: 5833
+    goal_distance_median: 0.024014554917812347
+    non_goal_distance_median: 6.578543663024902
+    demos: 60
 robot:
   name: panda
   joint_names:
@@ -227,19 +227,19 @@ robot:
 control:
   rate_hz: 20.0
 parity:
-  samples: 64 frames of 20 held-out demos
+  samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 3.4570693969726562e-06
+    latent_max_abs: 2.7418136596679688e-06
     theta_max_abs: null
-    action_norm_max_abs: 1.0013580322265625e-05
-    joint_max_abs_rad: 6.37313064544287e-07
-    joint_median_abs_rad: 4.3552145001513054e-08
+    action_norm_max_abs: 8.344650268554688e-06
+    joint_max_abs_rad: 6.503786948997003e-07
+    joint_median_abs_rad: 4.9486526876307835e-08
   fp16:
-    latent_max_abs: 3.4570693969726562e-06
+    latent_max_abs: 2.7418136596679688e-06
     theta_max_abs: null
-    action_norm_max_abs: 0.001373887062072754
-    joint_max_abs_rad: 0.00017132832726929337
-    joint_median_abs_rad: 1.372979113511974e-05
+    action_norm_max_abs: 0.0011796355247497559
+    joint_max_abs_rad: 0.0001624553115107119
+    joint_median_abs_rad: 1.4155063581711147e-05
     limit_joint_max_abs_rad: 0.005
 files:
   encoder.onnx: 174a84478bb7f12571e89655b91aae85850b505eb5ccf3c4aeeeb29cebaccca5

@@ -4,7 +4,7 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T19:40:44+00:00'
+created_utc: '2026-12-14T21:12:11+00:00'
 checkpoint:
   file: model.pt
   sha256: 5c79f698269d9f04241c989c8fcacadd44a3c9f9e012340a9e004cbb856151eb
@@ -173,20 +173,20 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 0.6127429008483887
+  epsilon: 0.3011062741279602
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 0.6127429008483887
-    accuracy: 0.9929411764705882
+    epsilon: 0.3011062741279602
+    accuracy: 1.0
     recall: 1.0
-    specificity: 0.9918478260869565
-    balanced_accuracy: 0.9959239130434783
-    positives: 285
-    negatives: 1840
-    goal_distance_median: 0.055012091994285583
-    non_goal_distance_median: 7.979447841644287
-    demos: 20
+    specificity: 1.0
+    balanced_accuracy: 1.0
+    positives: 655
+    negatives: 5604
+    goal_distance_median: 0.013834038749337196
+    non_goal_distance_median: 7.536683082580566
+    demos: 60
 robot:
   name: panda
   joint_names:
@@ -227,19 +227,19 @@ robot:
 control:
   rate_hz: 20.0
 parity:
-  samples: 64 frames of 20 held-out demos
+  samples: 64 frames of 60 held-out demos
   fp32:
     latent_max_abs: 2.86102294921875e-06
     theta_max_abs: null
-    action_norm_max_abs: 2.822279930114746e-05
-    joint_max_abs_rad: 3.320734549561166e-06
-    joint_median_abs_rad: 6.68955593141618e-08
+    action_norm_max_abs: 2.2232532501220703e-05
+    joint_max_abs_rad: 3.000155174959218e-06
+    joint_median_abs_rad: 8.345062241232881e-08
   fp16:
     latent_max_abs: 2.86102294921875e-06
     theta_max_abs: null
-    action_norm_max_abs: 0.0017870664596557617
-    joint_max_abs_rad: 0.0001638748071854934
-    joint_median_abs_rad: 1.0829769053088967e-05
+    action_norm_max_abs: 0.0019538402557373047
+    joint_max_abs_rad: 0.0001931881852215156
+    joint_median_abs_rad: 1.1836193152703345e-05
     limit_joint_max_abs_rad: 0.005
 files:
   encoder.onnx: f28ce07fe8a11c6878a1c0558852215ad15fa34114f12d191a56e1519914c99c
