@@ -24,7 +24,7 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file).
 ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbc2200e48cal", "gcbc2200e48",
-         "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre2200", "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
+         "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbccal", "gcbc2200", "gcbce48", "gcbcpre2200", "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
@@ -36,6 +36,8 @@ NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet 
          "gcbcmisscal": "GCBC, as the row below, goal threshold recalibrated",
          "gcbc2200e48cal": "GCBC, 2200 demos, 48 policy epochs, goal threshold recalibrated",
          "gcbc1400e48": "GCBC, 1400 demos, 48 policy epochs",
+         "gcbccal": "GCBC, goal threshold recalibrated",
+         "gcbce48cal": "GCBC, 48 policy epochs, goal threshold recalibrated",
          "gcbcpre2200": "GCBC, 2200 demos (recovery), encoder pretrained 6 + 1 epoch on them, 48 policy epochs",
          "gcbccam": "GCBC, own encoder pretrained with photometric augmentation (task_chunk8_camera.yaml)"}
 

@@ -4,7 +4,7 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T13:20:17+00:00'
+created_utc: '2026-12-14T21:38:07+00:00'
 checkpoint:
   file: model.pt
   sha256: 513702483f4542769f49ddd1f36eeb5673aaf9f57de0c41faafef33f74593bba
@@ -40,6 +40,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: false
   proprio:
     file: proprio.onnx
     inputs:
@@ -55,6 +56,7 @@ graphs:
         - 16
         dtype: float32
     int8: false
+    fp16_weights: false
   policy:
     file: policy.onnx
     inputs:
@@ -90,6 +92,7 @@ graphs:
         - 64
         dtype: float32
     int8: false
+    fp16_weights: true
 image:
   height_px: 128
   width_px: 128
@@ -170,20 +173,20 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 2.626023054122925
+  epsilon: 1.8226126432418823
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 2.626023054122925
+    epsilon: 1.8226126432418823
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 303
-    negatives: 1168
-    goal_distance_median: 0.04653212055563927
-    non_goal_distance_median: 9.348283767700195
-    demos: 20
+    positives: 681
+    negatives: 3521
+    goal_distance_median: 0.01449638232588768
+    non_goal_distance_median: 9.3818998336792
+    demos: 60
 robot:
   name: panda
   joint_names:
@@ -224,14 +227,21 @@ robot:
 control:
   rate_hz: 20.0
 parity:
-  samples: 64 frames of 20 held-out demos
+  samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 3.2186508178710938e-06
+    latent_max_abs: 3.5762786865234375e-06
     theta_max_abs: null
-    action_norm_max_abs: 6.079673767089844e-06
-    joint_max_abs_rad: 2.2295580492937006e-06
-    joint_median_abs_rad: 6.193216961491999e-08
+    action_norm_max_abs: 7.927417755126953e-06
+    joint_max_abs_rad: 1.6102363815662102e-06
+    joint_median_abs_rad: 6.464069457479127e-08
+  fp16:
+    latent_max_abs: 3.5762786865234375e-06
+    theta_max_abs: null
+    action_norm_max_abs: 0.0005756616592407227
+    joint_max_abs_rad: 0.0004766299680341035
+    joint_median_abs_rad: 1.743413849908393e-05
+    limit_joint_max_abs_rad: 0.005
 files:
   encoder.onnx: 7a2817a34a2bd10c13b25165a13e9d7ce228d1aea0f366a98c81516bc7a214e6
-  policy.onnx: 367d31321e5f7c6eb1072d55a35d4c7b3c7922dddb265c7dfcc444d881bda0ce
+  policy.onnx: 0dcb5cd9ef564463f3489350d8425511bd5df94749b2d26d37364006b7638413
   proprio.onnx: 110aa4299fb41744296c8923c6238fc344a35670f9942dd91c8a026970eccd29

@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T19:00:11+00:00'
+created_utc: '2026-12-14T22:09:02+00:00'
 checkpoint:
   file: model.pt
-  sha256: 16f996f95799949a983cfde603d44001d560838d44263e421561526cd48f29b4
+  sha256: af08e035a7fafc3b2bdb434cbe95bf12f8ad3a593e56234030e9dd3070d92a66
   seed: 0
   progress:
     stage: 3
     epoch: 48
-    step: 24336
+    step: 60192
 training:
   tasks:
   - sweep
@@ -20,8 +20,8 @@ training:
   - d0
   - d1
   - d2
-  demos: 600
-  frames: 143271
+  demos: 1400
+  frames: 356762
 graphs:
   encoder:
     file: encoder.onnx
@@ -116,23 +116,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - -0.03032902255654335
-  - 0.1939951628446579
-  - 0.020845726132392883
-  - -2.3372459411621094
-  - -0.018268495798110962
-  - 0.956926703453064
-  - -0.16658706963062286
-  - 0.019978558644652367
+  - -0.011998054571449757
+  - 0.19973237812519073
+  - 0.008840824477374554
+  - -2.337329626083374
+  - -0.008855330757796764
+  - 0.9628888964653015
+  - -0.07571709901094437
+  - 0.018905997276306152
   std:
-  - 0.23372028768062592
-  - 0.27999424934387207
-  - 0.1418495774269104
-  - 0.20846505463123322
-  - 0.11368309706449509
-  - 0.21233731508255005
-  - 0.7940592169761658
-  - 0.1100277379155159
+  - 0.23512326180934906
+  - 0.27964627742767334
+  - 0.1412605494260788
+  - 0.22459377348423004
+  - 0.11149585992097855
+  - 0.21251331269741058
+  - 0.7946105599403381
+  - 0.10688727349042892
   embed_dim: 16
 action:
   dim: 8
@@ -148,22 +148,22 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - -0.030342359095811844
-  - 0.19292812049388885
-  - 0.020914703607559204
-  - -2.337369203567505
-  - -0.018316548317670822
-  - 0.9568766951560974
-  - -0.16338859498500824
+  - -0.012000001035630703
+  - 0.19863703846931458
+  - 0.008864248171448708
+  - -2.337435245513916
+  - -0.008946544490754604
+  - 0.9628719687461853
+  - -0.07433360815048218
   - 0.0
   std:
-  - 0.2342212200164795
-  - 0.28263434767723083
-  - 0.14244799315929413
-  - 0.20911575853824615
-  - 0.1136346235871315
-  - 0.21295328438282013
-  - 0.7951821684837341
+  - 0.2356639802455902
+  - 0.2823135554790497
+  - 0.1418697088956833
+  - 0.2252240777015686
+  - 0.11144958436489105
+  - 0.21315518021583557
+  - 0.7953682541847229
   - 0.0010000000474974513
   ensemble_decay: 0.1
 policy_input:
@@ -173,20 +173,20 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 1.280235767364502
+  epsilon: 0.8111698627471924
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 1.280235767364502
+    epsilon: 0.8111698627471924
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 274
-    negatives: 1610
-    goal_distance_median: 0.05335504561662674
-    non_goal_distance_median: 5.417133331298828
-    demos: 20
+    positives: 620
+    negatives: 8926
+    goal_distance_median: 0.022628378123044968
+    non_goal_distance_median: 5.715627670288086
+    demos: 60
 robot:
   name: panda
   joint_names:
@@ -227,21 +227,21 @@ robot:
 control:
   rate_hz: 20.0
 parity:
-  samples: 64 frames of 20 held-out demos
+  samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 2.5033950805664062e-06
+    latent_max_abs: 2.294778823852539e-06
     theta_max_abs: null
-    action_norm_max_abs: 2.1457672119140625e-06
-    joint_max_abs_rad: 1.0782715662571718e-06
-    joint_median_abs_rad: 4.739655068419779e-08
+    action_norm_max_abs: 6.9141387939453125e-06
+    joint_max_abs_rad: 1.291858211516228e-06
+    joint_median_abs_rad: 5.369760458506789e-08
   fp16:
-    latent_max_abs: 2.5033950805664062e-06
+    latent_max_abs: 2.294778823852539e-06
     theta_max_abs: null
-    action_norm_max_abs: 0.0005595684051513672
-    joint_max_abs_rad: 0.0002885501889977604
-    joint_median_abs_rad: 1.3573922842624597e-05
+    action_norm_max_abs: 0.001337498426437378
+    joint_max_abs_rad: 0.0003812522627413273
+    joint_median_abs_rad: 1.7162656149594113e-05
     limit_joint_max_abs_rad: 0.005
 files:
-  encoder.onnx: c0954a7ab45fd98afc7d89bffe131647ce19a97db447c6c29ffcf98d7444aa8e
-  policy.onnx: 9b966ec56281b4ba12d5980a700ec7c3b48d5b0ba3154e61670441ff4875bc17
-  proprio.onnx: 8b0be4c1cfb131b91f7849fb551cd2a500cfd7fcf981cefb7521e581c6a1ce47
+  encoder.onnx: ec3b49f8acf5803f543a3064c56f213292d21b8f294c43da02884076e71f0aa4
+  policy.onnx: 13ea321f8c0d7a4c5afc0a089f2351474b8523d1df555fc7a5b2e6c188a544a6
+  proprio.onnx: c80ce595150684d8133d4222cfbd67fce0fa41fe635098422e4ba3abae411364
