@@ -23,8 +23,9 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file).
-ORDER = ["full", "gcbc", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbc2200e48cal", "gcbc2200e48",
-         "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbccal", "gcbc2200", "gcbce48", "gcbcpre2200", "gcbcpre12", "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
+ORDER = ["full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
+         "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
+         "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
@@ -38,7 +39,7 @@ NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet 
          "gcbc1400e48": "GCBC, 1400 demos, 48 policy epochs",
          "gcbccal": "GCBC, goal threshold recalibrated",
          "gcbce48cal": "GCBC, 48 policy epochs, goal threshold recalibrated",
-         "gcbcpre2200": "GCBC, 2200 demos (recovery), encoder pretrained 6 + 1 epoch on them, 48 policy epochs",
+         "gcbcmiss12": "GCBC, 2200 demos (~400 recover from a missed grasp), 12 policy epochs",
          "gcbccam": "GCBC, own encoder pretrained with photometric augmentation (task_chunk8_camera.yaml)"}
 
 

@@ -5,8 +5,9 @@ is done (the stored success signal) and the arm is at rest where it ends (every 
 ``SETTLE_TOLERANCE_RAD`` of its final position): what the goal image shows. A frame is a negative while the task is
 not done -- the hardest are the first frames, the arm at home as in the goal image but the objects where the scene
 started. Frames in between (done, arm still on its way home) are left out: with them as positives (a 0.05 rad
-tolerance) the threshold on stack sat above those first frames and the runtime said "goal" before the arm moved. Without a stored success signal the
-last ``FALLBACK_TAIL`` of each demo are the positives and its first half the negatives.
+tolerance) the threshold on stack sat above those first frames and the runtime said "goal" before the arm moved.
+Without a stored success signal the last ``FALLBACK_TAIL`` of each demo are the positives and its first half the
+negatives.
 
 epsilon maximises balanced accuracy (mean of recall and specificity); where several thresholds tie, it is the
 middle of the tied range, which leaves the widest margin on both sides.
