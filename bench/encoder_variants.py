@@ -1,0 +1,116 @@
+"""Encoder architectures compared on what d2 needs: the resting cube's position, in millimetres.
+
+    python bench/encoder_variants.py [--channels 16] [--keypoints 32] [--steps 1200] [--image-size-px 64] [--deep]
+
+Trains an encoder + linear head on the privileged state alone (hand, objects, grasp; standardised MSE) from every
+second frame of the first 200 demos of ``--demos-file``, demos 0-159 for training and 160-199 held out, for a fixed
+step budget (batch 128, AdamW, one-cycle lr 1e-3), then prints one JSON line: wall time, final training loss and the
+held-out mean absolute error of the cube (x, y) at rest / lifted and of the hand (x, y, z) [mm]. ``--deep`` swaps the
+three-conv ConvEncoder for five convolutions (dilated, receptive field ~29 px) with a learnable keypoint temperature.
+A comparison, not a training recipe: the shipped encoders come from hypergoal-train's pretraining stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import h5py
+import numpy as np
+import torch
+from torch import nn
+
+from hypergoal.sim_bridge.constants import CUBE_HALF_M
+from hypergoal.training.data import DataConfig, preprocess_frames
+from hypergoal.training.modules.encoders import ConvEncoder, SpatialSoftmax, to_float_image
+
+LATENT_DIM = 64
+TRAIN_DEMOS, ALL_DEMOS = 160, 200
+BATCH, LR = 128, 1e-3
+REST_HEIGHT_M = CUBE_HALF_M + 0.005
+
+
+class DeepEncoder(nn.Module):
+    """(B, 3, S, S) in [0, 1] -> (B, 64): five convolutions, keypoints with a learnable temperature, pooled features."""
+
+    def __init__(self, channels: int, keypoints: int):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(3, channels, 5, stride=2, padding=2), nn.SiLU(),
+            nn.Conv2d(channels, channels, 3, padding=1), nn.SiLU(),
+            nn.Conv2d(channels, channels, 3, padding=2, dilation=2), nn.SiLU(),
+            nn.Conv2d(channels, channels, 3, padding=4, dilation=4), nn.SiLU(),
+            nn.Conv2d(channels, keypoints, 3, padding=1))
+        self.log_temperature = nn.Parameter(torch.zeros(1))
+        self.keypoints = SpatialSoftmax()
+        self.head = nn.Linear(3 * keypoints, LATENT_DIM)
+        self.norm = nn.LayerNorm(LATENT_DIM)
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        features = self.net(image)
+        sharp = self.keypoints(features * self.log_temperature.exp())
+        return self.norm(self.head(torch.cat([sharp, features.mean(dim=(2, 3))], dim=-1)))
+
+
+def load(path: str, cfg: DataConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(images (N, S, S, 3) uint8, privileged (N, 13): hand xyz, 3 objects xyz, grasp [m], demo index (N,))."""
+    images, targets, demo_ids = [], [], []
+    with h5py.File(path, "r") as f:
+        for i in range(ALL_DEMOS):
+            obs = f["data"][f"demo_{i}"]["obs"]
+            idx = np.arange(0, obs["agentview_image"].shape[0], 2)
+            images.append(preprocess_frames(obs["agentview_image"][idx], cfg))
+            targets.append(np.concatenate([obs["eef_pos"][idx], obs["object_pos"][idx], obs["grasp"][idx]], axis=1))
+            demo_ids.append(np.full(len(idx), i))
+    return tuple(np.concatenate(a) for a in (images, targets, demo_ids))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--demos-file", default="data/pick_place_d2.hdf5")
+    p.add_argument("--channels", type=int, default=16)
+    p.add_argument("--keypoints", type=int, default=32)
+    p.add_argument("--steps", type=int, default=1200)
+    p.add_argument("--image-size-px", type=int, default=64)
+    p.add_argument("--deep", action="store_true")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    images, targets, demo_ids = load(args.demos_file, DataConfig(image_size_px=args.image_size_px))
+    train, test = np.where(demo_ids < TRAIN_DEMOS)[0], np.where(demo_ids >= TRAIN_DEMOS)[0]
+    mean, std = targets[train].mean(0), targets[train].std(0) + 1e-6
+    encoder = (DeepEncoder(args.channels, args.keypoints) if args.deep
+               else ConvEncoder(LATENT_DIM, args.channels, args.keypoints))
+    head = nn.Linear(LATENT_DIM, targets.shape[1])
+    params = [*encoder.parameters(), *head.parameters()]
+    optimiser = torch.optim.AdamW(params, LR)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, LR, total_steps=args.steps,
+                                                   pct_start=max(0.05, 2.0 / args.steps))
+    x, y = torch.from_numpy(images), torch.from_numpy((targets - mean) / std).float()
+    generator = torch.Generator().manual_seed(0)
+    start = time.monotonic()
+    for _ in range(args.steps):
+        batch = torch.from_numpy(train[torch.randint(len(train), (BATCH,), generator=generator).numpy()])
+        loss = ((head(encoder(to_float_image(x[batch]))) - y[batch]) ** 2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        schedule.step()
+    with torch.no_grad():
+        pred = torch.cat([head(encoder(to_float_image(x[test[i:i + 512]]))) for i in range(0, len(test), 512)])
+    error_mm = np.abs(pred.numpy() * std + mean - targets[test]) * 1000.0
+    rest = targets[test][:, 5] < REST_HEIGHT_M   # the cube's height (object 0, z)
+
+    def mae(rows: np.ndarray, cols: slice) -> list[float]:
+        return [round(float(v), 1) for v in error_mm[rows][:, cols].mean(axis=0)]
+
+    print(json.dumps({"encoder": "deep" if args.deep else "conv", "channels": args.channels,
+                      "keypoints": args.keypoints, "image_size_px": args.image_size_px, "steps": args.steps,
+                      "seconds": round(time.monotonic() - start), "train_loss": round(float(loss), 3),
+                      "cube_xy_mae_mm": {"rest": mae(rest, slice(3, 5)), "lifted": mae(~rest, slice(3, 5))},
+                      "hand_xyz_mae_mm": mae(np.ones(len(test), bool), slice(0, 3))}))
+
+
+if __name__ == "__main__":
+    main()
