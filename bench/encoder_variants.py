@@ -21,14 +21,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from hypergoal.sim_bridge.constants import CUBE_HALF_M
+from encoder_probe import REST_HEIGHT_M  # bench/ is on the path when run as python bench/encoder_variants.py
 from hypergoal.training.data import DataConfig, preprocess_frames
 from hypergoal.training.modules.encoders import ConvEncoder, SpatialSoftmax, to_float_image
 
 LATENT_DIM = 64
 TRAIN_DEMOS, ALL_DEMOS = 160, 200
 BATCH, LR = 128, 1e-3
-REST_HEIGHT_M = CUBE_HALF_M + 0.005
 
 
 class DeepEncoder(nn.Module):
