@@ -1,11 +1,13 @@
 """Encoder architectures compared on what d2 needs: the resting cube's position, in millimetres.
 
     python bench/encoder_variants.py [--channels 16] [--keypoints 32] [--steps 1200] [--image-size-px 64] [--deep]
+        [--keypoint-temperature 1]
 
 Trains an encoder + linear head on the privileged state alone (hand, objects, grasp; standardised MSE) from every
 second frame of the first 200 demos of ``--demos-file``, demos 0-159 for training and 160-199 held out, for a fixed
 step budget (batch 128, AdamW, one-cycle lr 1e-3), then prints one JSON line: wall time, final training loss and the
-held-out mean absolute error of the cube (x, y) at rest / lifted and of the hand (x, y, z) [mm]. ``--deep`` swaps the
+held-out mean absolute error of the cube (x, y) at rest / lifted and of the hand (x, y, z) [mm], and how many
+keypoints sit on one spot (over half their softmax mass within one feature cell of the peak). ``--deep`` swaps the
 three-conv ConvEncoder for five convolutions (dilated, receptive field ~29 px) with a learnable keypoint temperature.
 A comparison, not a training recipe: the shipped encoders come from hypergoal-train's pretraining stage.
 """
@@ -52,6 +54,17 @@ class DeepEncoder(nn.Module):
         return self.norm(self.head(torch.cat([sharp, features.mean(dim=(2, 3))], dim=-1)))
 
 
+def peak_mass(encoder: ConvEncoder, images: torch.Tensor) -> np.ndarray:
+    """(K,) mean softmax mass within one feature cell of each keypoint's peak over ``images`` (B, 3, S, S):
+    1 for a keypoint on one spot, ~9/(H*W) for one spread over the whole map."""
+    with torch.no_grad():
+        logits = encoder.keypoint_logits(encoder.net(images))
+    b, k, h, w = logits.shape
+    weights = torch.softmax(logits.flatten(2), -1).view(b * k, 1, h, w)
+    near_peak = nn.functional.avg_pool2d(weights, 3, stride=1, padding=1, count_include_pad=True) * 9
+    return near_peak.flatten(1).max(-1).values.view(b, k).mean(0).numpy()
+
+
 def load(path: str, cfg: DataConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(images (N, S, S, 3) uint8, privileged (N, 13): hand xyz, 3 objects xyz, grasp [m], demo index (N,))."""
     images, targets, demo_ids = [], [], []
@@ -73,6 +86,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1200)
     p.add_argument("--image-size-px", type=int, default=64)
     p.add_argument("--deep", action="store_true")
+    p.add_argument("--keypoint-temperature", type=float, help="initial learned softmax gain of ConvEncoder")
     args = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
@@ -80,7 +94,7 @@ def main() -> None:
     train, test = np.where(demo_ids < TRAIN_DEMOS)[0], np.where(demo_ids >= TRAIN_DEMOS)[0]
     mean, std = targets[train].mean(0), targets[train].std(0) + 1e-6
     encoder = (DeepEncoder(args.channels, args.keypoints) if args.deep
-               else ConvEncoder(LATENT_DIM, args.channels, args.keypoints))
+               else ConvEncoder(LATENT_DIM, args.channels, args.keypoints, args.keypoint_temperature))
     head = nn.Linear(LATENT_DIM, targets.shape[1])
     params = [*encoder.parameters(), *head.parameters()]
     optimiser = torch.optim.AdamW(params, LR)
@@ -99,6 +113,7 @@ def main() -> None:
     with torch.no_grad():
         pred = torch.cat([head(encoder(to_float_image(x[test[i:i + 512]]))) for i in range(0, len(test), 512)])
     error_mm = np.abs(pred.numpy() * std + mean - targets[test]) * 1000.0
+    mass = None if args.deep else peak_mass(encoder, to_float_image(x[test[::10]]))
     rest = targets[test][:, 5] < REST_HEIGHT_M   # the cube's height (object 0, z)
 
     def mae(rows: np.ndarray, cols: slice) -> list[float]:
@@ -108,7 +123,10 @@ def main() -> None:
                       "keypoints": args.keypoints, "image_size_px": args.image_size_px, "steps": args.steps,
                       "seconds": round(time.monotonic() - start), "train_loss": round(float(loss), 3),
                       "cube_xy_mae_mm": {"rest": mae(rest, slice(3, 5)), "lifted": mae(~rest, slice(3, 5))},
-                      "hand_xyz_mae_mm": mae(np.ones(len(test), bool), slice(0, 3))}))
+                      "hand_xyz_mae_mm": mae(np.ones(len(test), bool), slice(0, 3)),
+                      "keypoints_on_one_spot": None if mass is None else int((mass > 0.5).sum()),
+                      "keypoint_temperature": None if mass is None else round(float(
+                          getattr(encoder, "log_keypoint_temperature", torch.zeros(())).exp()), 2)}))
 
 
 if __name__ == "__main__":

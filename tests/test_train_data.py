@@ -96,6 +96,16 @@ def test_proprio_is_joints_then_gripper_and_privileged_is_flattened(tmp_path):
     np.testing.assert_array_equal(store.privileged[6], [100.0] * 3 + [-100.0] * 6 + [1.0])
 
 
+
+def test_a_store_without_images_holds_the_same_state_actions_and_split(tmp_path):
+    path = write_demos(tmp_path / "s.hdf5", {k: make_demo(5 + k, 100.0 * k) for k in range(6)})
+    cfg = DataConfig(image_size_px=16, valid_fraction=0.3)
+    full, bare = DemoStore.load([path], cfg), DemoStore.load([path], cfg, with_images=False)
+    assert bare.images.shape == (full.num_frames, 0, 0, 3)
+    for name in ("actions", "proprio", "privileged", "demo_start", "is_valid", "imitate"):
+        np.testing.assert_array_equal(getattr(bare, name), getattr(full, name))
+    np.testing.assert_array_equal(bare.split_frames("train"), full.split_frames("train"))
+
 def test_stats_come_from_train_demos_only_and_floor_constant_dims(tmp_path):
     cfg = DataConfig(image_size_px=8, valid_fraction=0.3)
     demos = {k: make_demo(5 + k, float(k)) for k in range(10)}

@@ -144,6 +144,26 @@ def test_model_config_rejects_bad_values():
         ModelConfig(latent_dim=0)
     with pytest.raises(ConfigError, match="unknown model settings"):
         ModelConfig.from_dict({"latnet_dim": 3})
+    with pytest.raises(ConfigError, match="encoder_keypoint_temperature must be positive"):
+        ModelConfig(encoder_keypoint_temperature=0.0)
+
+
+def test_a_learned_keypoint_temperature_sharpens_the_softmax_and_is_trained():
+    from hypergoal.training.modules.encoders import SpatialSoftmax
+
+    plain, sharp = make_policy("gcbc").encoder, make_policy("gcbc", encoder_keypoint_temperature=8.0).encoder
+    assert not hasattr(plain, "log_keypoint_temperature")  # checkpoints without it keep loading unchanged
+    sharp.load_state_dict({**plain.state_dict(), "log_keypoint_temperature": sharp.log_keypoint_temperature.data})
+    image = torch.zeros(1, 3, 32, 32)
+    image[..., 4:8, 24:28] = 1.0  # one bright spot, up and to the right
+    features = plain.net(image)
+    torch.testing.assert_close(sharp.keypoint_logits(features), 8.0 * features)
+    spot = torch.zeros(1, 1, 16, 16)
+    spot[..., 2:4, 12:14] = 1.0
+    soft, hard = SpatialSoftmax()(spot), SpatialSoftmax()(8.0 * spot)
+    assert hard[0, 0] > soft[0, 0] + 0.3 and hard[0, 1] < soft[0, 1] - 0.3  # pulled onto the spot
+    (sharp(image) * torch.linspace(-1.0, 1.0, 16)).sum().backward()  # a plain sum of a LayerNorm output is 0
+    assert sharp.log_keypoint_temperature.grad is not None and sharp.log_keypoint_temperature.grad != 0
 
 
 def test_photometric_jitter_draws_a_gain_per_image_and_pixel_noise():

@@ -288,10 +288,12 @@ class DemoStore:
                               "valid": np.flatnonzero(frame_valid & self.imitate)}
 
     @classmethod
-    def load(cls, paths: Sequence[str | Path], cfg: DataConfig) -> DemoStore:
+    def load(cls, paths: Sequence[str | Path], cfg: DataConfig, *, with_images: bool = True) -> DemoStore:
         """Read every demo of every file (files in the given order, demos by K), one demo at a time.
 
         Only the target-resolution images are kept: peak memory is the store plus one demo at source resolution.
+        ``with_images=False`` reads everything but the images (``images`` then has shape (N, 0, 0, 3)), for what
+        learns from the simulator's state alone.
         """
         if not paths:
             raise DataError("no demo files were given; pass at least one with --data.")
@@ -304,7 +306,7 @@ class DemoStore:
                 _check_same(sources, "privileged_dim", f"privileged state ({', '.join(cfg.privileged_keys)})")
             lengths = np.array([src.length for src in sources], dtype=np.int64)
             starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
-            total, size = int(lengths.sum()), cfg.image_size_px
+            total, size = int(lengths.sum()), cfg.image_size_px if with_images else 0
             images = np.empty((total, size, size, 3), dtype=np.uint8)
             proprio = np.empty((total, sources[0].proprio_dim), dtype=np.float32)
             actions = np.empty((total, sources[0].action_dim), dtype=np.float32)
@@ -314,7 +316,8 @@ class DemoStore:
                 frames = slice(start, start + src.length)
                 try:
                     obs = src.group["obs"]
-                    _resize_images(obs[cfg.image_key][()], cfg, images[frames])
+                    if with_images:
+                        _resize_images(obs[cfg.image_key][()], cfg, images[frames])
                     proprio[frames] = _read_frames(obs, (cfg.joint_key, cfg.gripper_key), src.length)
                     actions[frames] = _read_frames(src.group, ("actions",), src.length)
                     if src.has_imitate:

@@ -15,7 +15,8 @@ class ModelConfig:
     """``variant``: full (theta from current and goal latents), goal (G-variant: theta from the goal latent only,
     computed once per goal), gcbc (a fixed MLP on [z, z_goal, s]), hyperzero (direct per-layer heads from the goal).
 
-    ``latent_dim``: image latent z; ``proprio_embed_dim``: encoded proprioception; ``policy_hidden``: hidden widths
+    ``latent_dim``: image latent z; ``encoder_keypoint_temperature``: None (plain spatial softmax) or the initial
+    learned gain on the encoder's keypoint logits (see ConvEncoder); ``proprio_embed_dim``: encoded proprioception; ``policy_hidden``: hidden widths
     of the target MLP pi; ``cond_dim``: conditioning embedding alpha fed to the hypernetwork; ``blocks``/``width``/
     ``rank``/``probe_rank``/``step_init``: HyPoGen refinement; ``gcbc_hidden``: the GCBC MLP (sized to a comparable
     parameter count); ``hyperzero_rank``/``hyperzero_width``: its heads; ``dynamics_hidden``: the latent model Phi.
@@ -25,6 +26,7 @@ class ModelConfig:
     latent_dim: int = 64
     encoder_channels: int = 16
     encoder_keypoints: int = 32
+    encoder_keypoint_temperature: float | None = None
     proprio_embed_dim: int = 16
     policy_hidden: tuple[int, ...] = (256, 256)
     cond_dim: int = 128
@@ -44,6 +46,8 @@ class ModelConfig:
         for f in fields(self):
             value = getattr(self, f.name)
             values = value if isinstance(value, tuple) else (value,)
+            if f.name == "encoder_keypoint_temperature" and value is None:
+                continue
             if f.name != "variant" and not all(isinstance(v, (int, float)) and v > 0 for v in values):
                 raise ConfigError(f"model setting {f.name} must be positive, got {value!r}.")
         if len(self.policy_hidden) != 2:

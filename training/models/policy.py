@@ -23,7 +23,8 @@ class GoalPolicy(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.action_dim, self.chunk = action_dim, chunk
-        self.encoder = ConvEncoder(cfg.latent_dim, cfg.encoder_channels, cfg.encoder_keypoints)
+        self.encoder = ConvEncoder(cfg.latent_dim, cfg.encoder_channels, cfg.encoder_keypoints,
+                                   cfg.encoder_keypoint_temperature)
         self.proprio = ProprioEncoder(proprio_dim, cfg.proprio_embed_dim)
         z, p = cfg.latent_dim, cfg.proprio_embed_dim
         self.layout = ThetaLayout((2 * z + 2 * p, *cfg.policy_hidden, chunk * action_dim))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -25,11 +27,16 @@ class ConvEncoder(nn.Module):
 
     A small conv stack at half resolution, spatial-softmax keypoints (positions are what manipulation needs)
     plus pooled features, then a linear map and LayerNorm. Sized to train on 2 CPU cores; any module with the
-    same signature (e.g. a ResNet-18) can replace it.
+    same signature (e.g. a ResNet-18) can replace it. ``keypoint_temperature``: None for a plain softmax over the
+    feature maps, or the initial value of a learned gain on them (a sharper softmax puts each keypoint on one
+    object instead of averaging over the whole image).
     """
 
-    def __init__(self, latent_dim: int = 64, channels: int = 32, keypoints: int = 32):
+    def __init__(self, latent_dim: int = 64, channels: int = 32, keypoints: int = 32,
+                 keypoint_temperature: float | None = None):
         super().__init__()
+        if keypoint_temperature is not None:
+            self.log_keypoint_temperature = nn.Parameter(torch.tensor(math.log(keypoint_temperature)))
         self.net = nn.Sequential(
             nn.Conv2d(3, channels, 5, stride=2, padding=2), nn.SiLU(),
             nn.Conv2d(channels, channels, 3, padding=1), nn.SiLU(),
@@ -42,7 +49,12 @@ class ConvEncoder(nn.Module):
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         features = self.net(image)
         pooled = features.mean(dim=(2, 3))
-        return self.norm(self.head(torch.cat([self.keypoints(features), pooled], dim=-1)))
+        return self.norm(self.head(torch.cat([self.keypoints(self.keypoint_logits(features)), pooled], dim=-1)))
+
+    def keypoint_logits(self, features: torch.Tensor) -> torch.Tensor:
+        """(B, K, H, W) feature maps -> the logits of their spatial softmax (scaled by the learned gain, if any)."""
+        gain = getattr(self, "log_keypoint_temperature", None)
+        return features if gain is None else features * gain.exp()
 
 
 def to_float_image(image_uint8: torch.Tensor) -> torch.Tensor:
