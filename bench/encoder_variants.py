@@ -1,7 +1,7 @@
 """Encoder architectures compared on what d2 needs: the resting cube's position, in millimetres.
 
     python bench/encoder_variants.py [--channels 16] [--keypoints 32] [--steps 1200] [--image-size-px 64] [--deep]
-        [--keypoint-temperature 1]
+        [--keypoint-temperature 1] [--cube-weight 1]
 
 Trains an encoder + linear head on the privileged state alone (hand, objects, grasp; standardised MSE) from every
 second frame of the first 200 demos of ``--demos-file``, demos 0-159 for training and 160-199 held out, for a fixed
@@ -86,6 +86,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=1200)
     p.add_argument("--image-size-px", type=int, default=64)
     p.add_argument("--deep", action="store_true")
+    p.add_argument("--cube-weight", type=float, default=1.0, help="loss weight of the cube's x and y")
     p.add_argument("--keypoint-temperature", type=float, help="initial learned softmax gain of ConvEncoder")
     args = p.parse_args()
     torch.set_num_threads(1)
@@ -100,12 +101,14 @@ def main() -> None:
     optimiser = torch.optim.AdamW(params, LR)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, LR, total_steps=args.steps,
                                                    pct_start=max(0.05, 2.0 / args.steps))
+    weights = torch.ones(targets.shape[1])
+    weights[3:5] = args.cube_weight  # object 0 (the cube), x and y
     x, y = torch.from_numpy(images), torch.from_numpy((targets - mean) / std).float()
     generator = torch.Generator().manual_seed(0)
     start = time.monotonic()
     for _ in range(args.steps):
         batch = torch.from_numpy(train[torch.randint(len(train), (BATCH,), generator=generator).numpy()])
-        loss = ((head(encoder(to_float_image(x[batch]))) - y[batch]) ** 2).mean()
+        loss = (((head(encoder(to_float_image(x[batch]))) - y[batch]) ** 2) * weights).mean()
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -121,7 +124,8 @@ def main() -> None:
 
     print(json.dumps({"encoder": "deep" if args.deep else "conv", "channels": args.channels,
                       "keypoints": args.keypoints, "image_size_px": args.image_size_px, "steps": args.steps,
-                      "seconds": round(time.monotonic() - start), "train_loss": round(float(loss), 3),
+                      "seconds": round(time.monotonic() - start), "train_loss": round(float(loss.detach()), 3),
+                      "cube_weight": args.cube_weight,
                       "cube_xy_mae_mm": {"rest": mae(rest, slice(3, 5)), "lifted": mae(~rest, slice(3, 5))},
                       "hand_xyz_mae_mm": mae(np.ones(len(test), bool), slice(0, 3)),
                       "keypoints_on_one_spot": None if mass is None else int((mass > 0.5).sum()),

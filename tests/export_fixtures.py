@@ -12,17 +12,19 @@ from hypergoal.training.trainer import build_policy
 from tests.train_fixtures import TINY_CONFIG
 
 
-def tiny_config(variant: str, **data) -> TrainConfig:
+def tiny_config(variant: str, model: dict | None = None, **data) -> TrainConfig:
     raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in TINY_CONFIG.items()}
-    raw["model"]["variant"] = variant
+    raw["model"].update(variant=variant, **(model or {}))
     raw["data"].update(data)
     return TrainConfig.from_dict(raw)
 
 
-def make_checkpoint(path: Path, variant: str, demos: Path | None = None, *, seed: int = 0, **data) -> Path:
-    """A checkpoint of ``variant`` with random weights; with ``demos`` its data summary names that file's
-    validation split (so export can run its parity check and calibration on real frames)."""
-    cfg = tiny_config(variant, **data)
+def make_checkpoint(path: Path, variant: str, demos: Path | None = None, *, seed: int = 0,
+                    model: dict | None = None, **data) -> Path:
+    """A checkpoint of ``variant`` with random weights (``model``: model settings over the tiny ones); with
+    ``demos`` its data summary names that file's validation split (so export can run its parity check and
+    calibration on real frames)."""
+    cfg = tiny_config(variant, model, **data)
     torch.manual_seed(seed)
     if demos is not None:
         store = DemoStore.load([demos], cfg.data)

@@ -146,6 +146,21 @@ def test_encoder_graph_reproduces_the_training_pixels_at_factor_4(tmp_path):
     np.testing.assert_allclose(z, ref, atol=1e-5)
 
 
+def test_a_learned_keypoint_temperature_is_exported_with_the_encoder(tmp_path):
+    ckpt = make_checkpoint(tmp_path / "m.pt", "gcbc", model={"encoder_keypoint_temperature": 6.0})
+    export_bundle(ckpt, tmp_path / "b", **QUIET)
+    cfg, policy, _ = _torch_policy(ckpt)
+    assert float(policy.encoder.log_keypoint_temperature.exp()) == pytest.approx(6.0)
+    images = np.random.default_rng(2).integers(0, 256, (4, 128, 128, 3), dtype=np.uint8)
+    z = open_session(tmp_path / "b" / "encoder.onnx").run(None, {"image": images})[0]
+    with torch.no_grad():
+        ref = policy.encode(torch.from_numpy(preprocess_frames(images, cfg.data)))
+        policy.encoder.log_keypoint_temperature.zero_()  # the same weights without the gain give another latent
+        plain = policy.encode(torch.from_numpy(preprocess_frames(images, cfg.data)))
+    np.testing.assert_allclose(z, ref.numpy(), atol=1e-5)
+    assert np.abs(z - plain.numpy()).max() > 1e-2
+
+
 def test_without_demos_parity_uses_random_inputs_and_epsilon_stays_unset(tmp_path):
     ckpt = make_checkpoint(tmp_path / "m.pt", "full")
     result = export_bundle(ckpt, tmp_path / "b", **QUIET)

@@ -13,7 +13,7 @@ import torch
 from hypergoal.training.checkpoint import CheckpointError, load_checkpoint
 from hypergoal.training.config import load_train_config
 from hypergoal.training.trainer import Trainer, build_policy
-from tests.train_fixtures import write_config, write_demos
+from tests.train_fixtures import TINY_CONFIG, write_config, write_demos
 
 
 def train(*args, **kw):
@@ -206,3 +206,17 @@ def test_pretraining_can_continue_from_another_runs_encoder(tmp_path, demos, con
     both = train("--data", demos, "--out", tmp_path / "x.pt", "--config", config, "--encoder-from", source_run,
                  "--pretrain-from", source_run)
     assert both.returncode != 0 and "pass one" in both.stderr and not (tmp_path / "x.pt").exists()
+
+
+def test_an_encoder_with_other_keypoint_settings_is_refused(tmp_path, demos, source_run):
+    sharp = write_config(tmp_path / "sharp.yaml", model={**TINY_CONFIG["model"], "encoder_keypoint_temperature": 4.0})
+    proc = train("--data", demos, "--out", tmp_path / "x.pt", "--config", sharp, "--variant", "gcbc",
+                 "--encoder-from", source_run)
+    assert proc.returncode != 0 and "encoder_keypoint_temperature" in proc.stderr
+    assert not (tmp_path / "x.pt").exists()
+
+
+def test_privileged_weights_must_match_the_demos_privileged_state(tmp_path, demos):
+    bad = write_config(tmp_path / "bad.yaml", losses={"privileged_weights": [1.0, 5.0]})
+    proc = train("--data", demos, "--out", tmp_path / "x.pt", "--config", bad)
+    assert proc.returncode == 1 and "has 2 weights but" in proc.stderr and not (tmp_path / "x.pt").exists()

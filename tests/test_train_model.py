@@ -223,3 +223,24 @@ def test_the_kept_checkpoint_still_loads_and_acts():
         actions = policy.act(z, z, z, torch.zeros(1, 8), torch.zeros(1, 8))
     assert actions.shape == (1, cfg.data.chunk, 8) and torch.isfinite(actions).all()
     assert ckpt["variant"] == "full" and ckpt["data_summary"]["demos"] == 200
+
+
+def test_privileged_weights_scale_each_dimensions_error_and_are_checked():
+    from hypergoal.errors import ConfigError
+    from hypergoal.training.config import LossConfig, TrainConfig
+
+    target, mean, scale = torch.tensor([[1.0, 2.0, 3.0]]), torch.zeros(3), torch.tensor([1.0, 1.0, 2.0])
+    predicted = torch.tensor([[2.0, 2.0, 0.5]])  # standardised errors 1, 0, -1
+    assert float(losses.privileged_loss(predicted, target, mean, scale)) == pytest.approx(2 / 3)
+    weighted = losses.privileged_loss(predicted, target, mean, scale, torch.tensor([5.0, 1.0, 0.0]))
+    assert float(weighted) == pytest.approx(5 / 3)
+    cfg = LossConfig(privileged_weights=[1, 5, 5])
+    assert cfg.privileged_weights == (1.0, 5.0, 5.0) and cfg.to_dict()["privileged_weights"] == [1.0, 5.0, 5.0]
+    from hypergoal.training.objective import Objective
+    assert Objective(make_policy("gcbc"), cfg, None, 0).privileged_weights.tolist() == [1.0, 5.0, 5.0]
+    assert "privileged_weights" not in LossConfig().to_dict()  # configs from before the setting compare equal
+    raw = TrainConfig.from_dict({"losses": {"privileged_weights": [1, 5]}}).to_dict()
+    assert TrainConfig.from_dict(raw).losses.privileged_weights == (1.0, 5.0)
+    for bad in ([], [1, -1], "5", [True]):
+        with pytest.raises(ConfigError, match="privileged_weights must be null or a list"):
+            LossConfig(privileged_weights=bad)

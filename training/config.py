@@ -46,12 +46,31 @@ class LossConfig:
     dist_margin: float = 0.0
     lambda_privileged: float = 1.0
     shaping_fraction: float = 0.25  # share of each pretraining batch that also encodes next and goal frames
+    # weight of each privileged dimension in its regression (P,), in data.privileged_keys order, flattened (for
+    # pick_place: hand xyz, cube xyz, plate_a xyz, plate_b xyz, grasp); None weighs all alike
+    privileged_weights: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if min(self.lambda_pred, self.lambda_dist, self.dist_margin, self.lambda_privileged) < 0:
             raise ConfigError("loss weights and the distance margin must be >= 0.")
         if not 0 < self.shaping_fraction <= 1:
             raise ConfigError("losses.shaping_fraction must be in (0, 1].")
+        weights = self.privileged_weights
+        if weights is not None:
+            if (isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__") or len(weights) == 0
+                    or not all(isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0 for w in weights)):
+                raise ConfigError(f"losses.privileged_weights must be null or a list of numbers >= 0, one per "
+                                  f"privileged dimension, got {weights!r}.")
+            object.__setattr__(self, "privileged_weights", tuple(float(w) for w in weights))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values; unset privileged_weights are left out, so configs from before them compare equal."""
+        values = vars(self).copy()
+        if values["privileged_weights"] is None:
+            del values["privileged_weights"]
+        else:
+            values["privileged_weights"] = list(values["privileged_weights"])
+        return values
 
 
 @dataclass(frozen=True)
@@ -104,7 +123,7 @@ class TrainConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return {"data": self.data.to_dict(), "model": self.model.to_dict(),
-                "optim": vars(self.optim).copy(), "losses": vars(self.losses).copy(),
+                "optim": vars(self.optim).copy(), "losses": self.losses.to_dict(),
                 "stages": vars(self.stages).copy(), "augment_pad_px": self.augment_pad_px,
                 "augment_brightness": self.augment_brightness,
                 "augment_pixel_noise_std": self.augment_pixel_noise_std,

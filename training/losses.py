@@ -22,11 +22,13 @@ def distance_hinge_loss(z_t: torch.Tensor, z_next: torch.Tensor, z_goal: torch.T
     return F.relu(margin + (z_next - z_goal).norm(dim=-1) - (z_t - z_goal).norm(dim=-1)).mean()
 
 
-def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, mean: torch.Tensor, scale: torch.Tensor
-                    ) -> torch.Tensor:
-    """MSE of the privileged-state regression in standardised units: the head predicts (target - mean) / scale.
+def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, mean: torch.Tensor, scale: torch.Tensor,
+                    weights: torch.Tensor | None = None) -> torch.Tensor:
+    """MSE of the privileged-state regression in standardised units: the head predicts (target - mean) / scale;
+    ``weights`` (P,) scale each dimension's squared error (None: all 1).
 
     Standardising matters: raw targets far from zero (a plate at x = 0.46 m with a 1 cm scale) make the first
     steps fit constants with huge gradients, and the encoder then stalls at predicting the mean.
     """
-    return (predicted - (target - mean) / scale).pow(2).mean()
+    squared = (predicted - (target - mean) / scale).pow(2)
+    return (squared if weights is None else squared * weights).mean()

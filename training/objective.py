@@ -31,6 +31,8 @@ class Objective(nn.Module):
         mean, scale = privileged_stats if privileged_stats is not None else (torch.zeros(0), torch.ones(0))
         self.register_buffer("privileged_mean", mean, persistent=False)
         self.register_buffer("privileged_scale", scale, persistent=False)
+        weights = None if cfg.privileged_weights is None else torch.tensor(cfg.privileged_weights)
+        self.register_buffer("privileged_weights", weights, persistent=False)
 
     def _encode(self, images: torch.Tensor) -> torch.Tensor:
         x = to_float_image(images)
@@ -68,7 +70,8 @@ class Objective(nn.Module):
             total = total + self.cfg.lambda_dist * out["dist"]
         if stage == "pretrain" and "privileged" in batch and p.privileged_head is not None:
             out["privileged"] = losses.privileged_loss(p.privileged_head(z["cur"]), batch["privileged"],
-                                                       self.privileged_mean, self.privileged_scale)
+                                                       self.privileged_mean, self.privileged_scale,
+                                                       self.privileged_weights)
             total = total + self.cfg.lambda_privileged * out["privileged"]
         actions = None
         if "prev" in z:

@@ -19,6 +19,7 @@ import torch
 from torch import distributed as dist
 from torch import nn
 
+from hypergoal.errors import ConfigError
 from hypergoal.training.checkpoint import load_checkpoint, save_checkpoint
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split
@@ -68,6 +69,11 @@ class Trainer:
             train = self.store.privileged[self.store.split_frames("train")]
             self.privileged_stats = (torch.from_numpy(train.mean(0).astype(np.float32)), torch.from_numpy(
                 np.maximum(train.std(0), PRIVILEGED_SCALE_FLOOR).astype(np.float32)))
+        weights = cfg.losses.privileged_weights
+        if weights is not None and len(weights) != self.store.privileged_dim:
+            raise ConfigError(f"losses.privileged_weights has {len(weights)} weights but the demos' privileged "
+                              f"state ({', '.join(cfg.data.privileged_keys)}) has {self.store.privileged_dim} "
+                              f"dimensions; give one weight per dimension.")
         self.objective = Objective(self.policy, cfg.losses, self.privileged_stats, cfg.augment_pad_px,
                                    cfg.augment_brightness, cfg.augment_pixel_noise_std)
         self.progress = Progress()
@@ -89,9 +95,11 @@ class Trainer:
         prefixes = ("encoder.", "privileged_head.")
         weights = {k: v for k, v in ckpt["state_dict"].items() if k.startswith(prefixes)}
         own = self.policy.state_dict()
-        if any(k not in own or own[k].shape != v.shape for k, v in weights.items()):
-            raise DataError(f"{flag}: the encoder in {path} has other sizes than this config's; use the "
-                            f"same encoder settings (latent_dim, encoder_channels, encoder_keypoints).")
+        if ({k for k in own if k.startswith(prefixes)} != set(weights)
+                or any(own[k].shape != v.shape for k, v in weights.items())):
+            raise DataError(f"{flag}: the encoder in {path} has other sizes than this config's; use the same "
+                            f"encoder settings (latent_dim, encoder_channels, encoder_keypoints, "
+                            f"encoder_keypoint_temperature).")
         self.policy.load_state_dict({**own, **weights})
         self.progress = Progress(stage=0 if keep_pretraining else 1,
                                  history=[{**h, "adopted_from": str(path)} for h in ckpt["history"]

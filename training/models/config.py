@@ -63,4 +63,8 @@ class ModelConfig:
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        """Plain values; an unset keypoint temperature is left out, so configs from before it compare equal."""
+        values = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        if values["encoder_keypoint_temperature"] is None:
+            del values["encoder_keypoint_temperature"]
+        return values
