@@ -22,11 +22,15 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
-# threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file).
-ORDER = ["full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
+# threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file); "...sharp"
+# the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x).
+ORDER = ["fullsharp", "gcbcsharp", "gcbcsharp2200e48", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
-NAMES = {"full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
+NAMES = {"fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
+         "gcbcsharp": "**GCBC, cube-locating encoder** (task_chunk8_sharp.yaml)",
+         "gcbcsharp2200e48": "GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs",
+         "full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
          "d0onlyk8": "full, 200 d0 demos only (default.yaml)", "gcbc1400": "GCBC, 1400 demos",
