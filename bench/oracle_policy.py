@@ -24,14 +24,13 @@ import time
 import numpy as np
 import torch
 
-from hypergoal.manifest import DEFAULT_ENSEMBLE_DECAY
 from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
 from hypergoal.training import losses
 from hypergoal.training.config import TrainConfig, load_train_config
 from hypergoal.training.data import DemoStore, NormStats, iterate_split
 from hypergoal.training.modules.mlp import MLP
-from hypergoal.training.rollout import SUCCESS_HOLD_TICKS
+from hypergoal.training.rollout import SUCCESS_HOLD_TICKS, ChunkEnsemble
 
 
 class StatePolicy(torch.nn.Module):
@@ -100,17 +99,15 @@ def rollout(policy: StatePolicy, stats: NormStats, arm: SimArm, task: str, diffi
     obs = arm.reset(task, difficulty, seed, render=False)
     s_goal = standardise(goal_state)
     prev = None
-    pending: list[tuple[int, np.ndarray]] = []
+    ensemble = ChunkEnsemble(policy.chunk)
     held = 0
     for tick in range(arm.cfg.max_episode_steps):
         s = standardise(privileged_state(arm))
-        p = torch.from_numpy(stats.normalize_proprio(np.append(obs.joint_pos_rad, obs.gripper).astype(np.float32)))[None]
+        proprio = np.append(obs.joint_pos_rad, obs.gripper).astype(np.float32)
+        p = torch.from_numpy(stats.normalize_proprio(proprio))[None]
         s_prev, p_prev = prev or (s, p)
         prev = (s, p)
-        pending = [(t, c) for t, c in pending if tick - t < policy.chunk] + [(tick, policy(s_prev, s, s_goal, p_prev, p)[0].numpy())]
-        weights = np.array([np.exp(-DEFAULT_ENSEMBLE_DECAY * (tick - t)) for t, _ in pending])
-        blended = sum(w * c[tick - t] for w, (t, c) in zip(weights, pending)) / weights.sum()
-        action = stats.denormalize_actions(blended)
+        action = stats.denormalize_actions(ensemble(policy(s_prev, s, s_goal, p_prev, p)[0].numpy()))
         arm.apply(action[:7], float(np.clip(action[7], 0.0, 1.0)))
         obs = arm.observe(render=False)
         held = held + 1 if arm.success() else 0

@@ -30,6 +30,24 @@ SUCCESS_HOLD_TICKS = 10  # the task must stay done this long (0.5 s) for the rol
 ENSEMBLE_DECAY = DEFAULT_ENSEMBLE_DECAY
 
 
+class ChunkEnsemble:
+    """Temporal ensembling: each tick's action is the mean of every live chunk's entry for that tick, weighted
+    exp(-ENSEMBLE_DECAY * age). Call once per tick with the chunk (k, A) predicted at that tick."""
+
+    def __init__(self, chunk: int):
+        self.chunk = chunk
+        self.pending: list[tuple[int, np.ndarray]] = []  # (tick it was predicted, chunk (k, A))
+        self.tick = 0
+
+    def __call__(self, chunk_actions: np.ndarray) -> np.ndarray:
+        """(k, A) chunk predicted now -> (A,) blended action for this tick (normalised units, as given)."""
+        self.pending = [(t, c) for t, c in self.pending if self.tick - t < self.chunk] + [(self.tick, chunk_actions)]
+        weights = np.array([np.exp(-ENSEMBLE_DECAY * (self.tick - t)) for t, _ in self.pending])
+        blended = sum(w * c[self.tick - t] for w, (t, c) in zip(weights, self.pending)) / weights.sum()
+        self.tick += 1
+        return blended
+
+
 class TorchAgent:
     """Policy + temporal ensembling of action chunks, acting on raw observations."""
 
@@ -48,8 +66,7 @@ class TorchAgent:
     def reset(self, goal_image: np.ndarray) -> None:
         self.z_goal = self._z(goal_image)
         self.prev: tuple[torch.Tensor, torch.Tensor] | None = None
-        self.pending: list[tuple[int, np.ndarray]] = []  # (tick it was predicted, chunk (k, A))
-        self.tick = 0
+        self.ensemble = ChunkEnsemble(self.chunk)
 
     @torch.no_grad()
     def act(self, obs) -> tuple[np.ndarray, float, float]:
@@ -60,11 +77,7 @@ class TorchAgent:
         z_prev, s_prev = self.prev or (z, s)
         chunk = self.policy.act(z_prev, z, self.z_goal, s_prev, s)[0].numpy()
         self.prev = (z, s)
-        self.pending = [(t, c) for t, c in self.pending if self.tick - t < self.chunk] + [(self.tick, chunk)]
-        weights = np.array([np.exp(-ENSEMBLE_DECAY * (self.tick - t)) for t, _ in self.pending])
-        blended = sum(w * c[self.tick - t] for w, (t, c) in zip(weights, self.pending)) / weights.sum()
-        self.tick += 1
-        action = self.stats.denormalize_actions(blended)
+        action = self.stats.denormalize_actions(self.ensemble(chunk))
         return action[:7], float(np.clip(action[7], 0.0, 1.0)), float(torch.norm(z - self.z_goal))
 
 
