@@ -28,8 +28,8 @@ ORDER = ["fullsharp", "gcbcsharp", "gcbcsharp2200e48", "full", "gcbc", "gcbccal"
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
-         "gcbcsharp": "**GCBC, cube-locating encoder** (task_chunk8_sharp.yaml)",
-         "gcbcsharp2200e48": "GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs",
+         "gcbcsharp": "**GCBC, cube-locating encoder** (task_chunk8_sharp*.yaml)",
+         "gcbcsharp2200e48": "**GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs**",
          "full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",

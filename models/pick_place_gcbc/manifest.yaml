@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-15T00:34:02+00:00'
+created_utc: '2026-12-15T01:20:58+00:00'
 checkpoint:
   file: model.pt
-  sha256: 1e95bb09d0277386e87185668a53095db3b3adf557514789a639f152007a0065
+  sha256: c20468fb109cae13b9afb418f667a4d6ca5d213d97a6c2253080538f8bbb5bda
   seed: 0
   progress:
     stage: 3
-    epoch: 12
-    step: 5634
+    epoch: 48
+    step: 56352
 training:
   tasks:
   - pick_place
@@ -20,8 +20,8 @@ training:
   - d0
   - d1
   - d2
-  demos: 600
-  frames: 88874
+  demos: 2200
+  frames: 350601
 graphs:
   encoder:
     file: encoder.onnx
@@ -116,23 +116,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - -0.0023773799184709787
-  - 0.11535564064979553
-  - 0.0005878230440430343
-  - -2.3771562576293945
-  - -0.00011906465806532651
-  - 0.9249480366706848
-  - -0.009599713608622551
-  - 0.8069928884506226
+  - 0.002761628944426775
+  - 0.12943561375141144
+  - 0.00156737572979182
+  - -2.375232458114624
+  - -3.188642585882917e-05
+  - 0.936326265335083
+  - 0.0047604539431631565
+  - 0.8050742745399475
   std:
-  - 0.1844932734966278
-  - 0.2630908489227295
-  - 0.08605903387069702
-  - 0.10643863677978516
-  - 0.04176971688866615
-  - 0.2212129682302475
-  - 0.3689585030078888
-  - 0.22358620166778564
+  - 0.1849946826696396
+  - 0.26308223605155945
+  - 0.09012120962142944
+  - 0.12458659708499908
+  - 0.045679282397031784
+  - 0.21933819353580475
+  - 0.3901398479938507
+  - 0.22473114728927612
   embed_dim: 16
 action:
   dim: 8
@@ -148,23 +148,23 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - -0.002387844491750002
-  - 0.11543098092079163
-  - 0.0006750153843313456
-  - -2.3772857189178467
-  - -0.00015791502664797008
-  - 0.9249230027198792
-  - -0.009526803158223629
-  - 0.605213463306427
+  - 0.0026786986272782087
+  - 0.1266065090894699
+  - 0.001576983486302197
+  - -2.375920057296753
+  - -7.704128074692562e-05
+  - 0.9345563054084778
+  - 0.0047309682704508305
+  - 0.6130325198173523
   std:
-  - 0.18489307165145874
-  - 0.26621213555336
-  - 0.08652029186487198
-  - 0.10685934126377106
-  - 0.04046110436320305
-  - 0.2228112816810608
-  - 0.36894792318344116
-  - 0.48880478739738464
+  - 0.18532395362854004
+  - 0.26689672470092773
+  - 0.09043010324239731
+  - 0.12442941218614578
+  - 0.044409170746803284
+  - 0.2213989794254303
+  - 0.38969799876213074
+  - 0.48705610632896423
   ensemble_decay: 0.1
 policy_input:
 - latent_prev
@@ -173,19 +173,19 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 1.8882237672805786
+  epsilon: 1.5917965173721313
   metric: euclidean
   hold_ticks: 3
   calibration:
-    epsilon: 1.8882237672805786
+    epsilon: 1.5917965173721313
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 659
-    negatives: 5462
-    goal_distance_median: 0.02886660024523735
-    non_goal_distance_median: 6.317159652709961
+    positives: 655
+    negatives: 5833
+    goal_distance_median: 0.03511865437030792
+    non_goal_distance_median: 6.264566421508789
     demos: 60
 robot:
   name: panda
@@ -229,19 +229,19 @@ control:
 parity:
   samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 2.0265579223632812e-06
+    latent_max_abs: 1.9073486328125e-06
     theta_max_abs: null
-    action_norm_max_abs: 2.8014183044433594e-06
-    joint_max_abs_rad: 5.39494294571341e-07
-    joint_median_abs_rad: 3.3061457571648134e-08
+    action_norm_max_abs: 5.0067901611328125e-06
+    joint_max_abs_rad: 1.0220236390523496e-06
+    joint_median_abs_rad: 3.7280820208707155e-08
   fp16:
-    latent_max_abs: 2.0265579223632812e-06
+    latent_max_abs: 1.9073486328125e-06
     theta_max_abs: null
-    action_norm_max_abs: 0.0007345676422119141
-    joint_max_abs_rad: 9.025110193761066e-05
-    joint_median_abs_rad: 9.769188181962818e-06
+    action_norm_max_abs: 0.0038270950317382812
+    joint_max_abs_rad: 0.0001878244656836614
+    joint_median_abs_rad: 1.1768293916247785e-05
     limit_joint_max_abs_rad: 0.005
 files:
-  encoder.onnx: c66b2f665d7feada1ecfa5f53ac7a09900aa4b99109e9df0bbf50b9203395c3f
-  policy.onnx: 5bed5c505258439734dcaec7f813a35739d65ce9a2bd9e6375b93ff4c91069cd
-  proprio.onnx: 1634ba59bc07c69e901e80a66bc2d02eab6643d1ebdcd93228f7637255ac4e9c
+  encoder.onnx: 6c31d31eef14d5e76d97d2c3d092b2398c6207ed28fcd09c11d0fd14e43d501e
+  policy.onnx: f7f0bca4ff6a37e23a98d9218bb46a6d9d72f546f0fd4658087f78964b217953
+  proprio.onnx: 7edbfa8576648f2ad8e53ecf912a82a3af38e95973d2af7bbb70b73a2015da84
