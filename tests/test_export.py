@@ -150,7 +150,7 @@ def test_a_learned_keypoint_temperature_is_exported_with_the_encoder(tmp_path):
     ckpt = make_checkpoint(tmp_path / "m.pt", "gcbc", model={"encoder_keypoint_temperature": 6.0})
     export_bundle(ckpt, tmp_path / "b", **QUIET)
     cfg, policy, _ = _torch_policy(ckpt)
-    assert float(policy.encoder.log_keypoint_temperature.exp()) == pytest.approx(6.0)
+    assert float(policy.encoder.log_keypoint_temperature.detach().exp()) == pytest.approx(6.0)
     images = np.random.default_rng(2).integers(0, 256, (4, 128, 128, 3), dtype=np.uint8)
     z = open_session(tmp_path / "b" / "encoder.onnx").run(None, {"image": images})[0]
     with torch.no_grad():
