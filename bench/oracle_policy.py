@@ -31,15 +31,24 @@ from hypergoal.training.config import TrainConfig, load_train_config
 from hypergoal.training.data import DemoStore, NormStats, iterate_split
 from hypergoal.training.modules.mlp import MLP
 from hypergoal.training.rollout import SUCCESS_HOLD_TICKS, ChunkEnsemble
+from hypergoal.training.trainer import PRIVILEGED_SCALE_FLOOR
 
 
 class StatePolicy(torch.nn.Module):
-    """(state prev, cur, goal (B, P) standardised; proprio prev, cur (B, J+G) normalised) -> chunk (B, k, A)."""
+    """(state prev, cur, goal (B, P) standardised; proprio prev, cur (B, J+G) normalised) -> chunk (B, k, A).
+    ``state_mean``, ``state_std`` (P,): the train split's moments of the privileged state [m, flag]."""
 
-    def __init__(self, state_dim: int, proprio_dim: int, hidden: tuple[int, ...], chunk: int, action_dim: int):
+    def __init__(self, state_mean: np.ndarray, state_std: np.ndarray, proprio_dim: int, hidden: tuple[int, ...],
+                 chunk: int, action_dim: int):
         super().__init__()
         self.chunk, self.action_dim = chunk, action_dim
-        self.mlp = MLP([3 * state_dim + 2 * proprio_dim, *hidden, chunk * action_dim])
+        self.register_buffer("state_mean", torch.from_numpy(state_mean.astype(np.float32)))
+        self.register_buffer("state_std", torch.from_numpy(state_std.astype(np.float32)))
+        self.mlp = MLP([3 * len(state_mean) + 2 * proprio_dim, *hidden, chunk * action_dim])
+
+    def standardise(self, state: np.ndarray) -> torch.Tensor:
+        """(..., P) privileged state -> standardised float32 tensor of the same shape."""
+        return (torch.from_numpy(np.asarray(state, dtype=np.float32)) - self.state_mean) / self.state_std
 
     def forward(self, s_prev, s_cur, s_goal, p_prev, p_cur) -> torch.Tensor:
         out = self.mlp(torch.cat([s_prev, s_cur, s_goal, p_prev, p_cur], -1))
@@ -48,11 +57,10 @@ class StatePolicy(torch.nn.Module):
 
 def train(store: DemoStore, stats: NormStats, cfg: TrainConfig, epochs: int) -> tuple[StatePolicy, dict]:
     train_frames = store.split_frames("train")
-    state_mean = store.privileged[train_frames].mean(0)
-    state_std = np.maximum(store.privileged[train_frames].std(0), 1e-3)
-    state = torch.from_numpy((store.privileged - state_mean) / state_std)
-    policy = StatePolicy(store.privileged_dim, store.proprio_dim, cfg.model.gcbc_hidden, cfg.data.chunk,
-                         store.action_dim)
+    train_state = store.privileged[train_frames]
+    policy = StatePolicy(train_state.mean(0), np.maximum(train_state.std(0), PRIVILEGED_SCALE_FLOOR),
+                         store.proprio_dim, cfg.model.gcbc_hidden, cfg.data.chunk, store.action_dim)
+    state = policy.standardise(store.privileged)
     optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.optim.lr)
     steps_per_epoch = -(-len(train_frames) // cfg.optim.batch_size)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=epochs * steps_per_epoch)
@@ -78,7 +86,6 @@ def train(store: DemoStore, stats: NormStats, cfg: TrainConfig, epochs: int) -> 
         with torch.no_grad():
             valid = [float(loss_of(b)) for b in iterate_split(store, stats, "valid", cfg.optim.batch_size, rng)]
         print(f"[oracle {epoch + 1}/{epochs}] train {total / n:.4f}  valid {np.mean(valid):.4f}", flush=True)
-    policy.state_mean, policy.state_std = state_mean, state_std
     return policy, {"train_mse": total / n, "valid_mse": float(np.mean(valid))}
 
 
@@ -93,16 +100,13 @@ def rollout(policy: StatePolicy, stats: NormStats, arm: SimArm, task: str, diffi
     expert = run_expert_episode(arm, task, difficulty, seed, record_images=False)
     goal_state = np.concatenate([expert.eef_pos[-1], expert.object_pos[-1], expert.grasp[-1]])
 
-    def standardise(s: np.ndarray) -> torch.Tensor:
-        return torch.from_numpy(((s - policy.state_mean) / policy.state_std).astype(np.float32))[None]
-
     obs = arm.reset(task, difficulty, seed, render=False)
-    s_goal = standardise(goal_state)
+    s_goal = policy.standardise(goal_state)[None]
     prev = None
     ensemble = ChunkEnsemble(policy.chunk)
     held = 0
     for tick in range(arm.cfg.max_episode_steps):
-        s = standardise(privileged_state(arm))
+        s = policy.standardise(privileged_state(arm))[None]
         proprio = np.append(obs.joint_pos_rad, obs.gripper).astype(np.float32)
         p = torch.from_numpy(stats.normalize_proprio(proprio))[None]
         s_prev, p_prev = prev or (s, p)

@@ -220,3 +220,17 @@ def test_privileged_weights_must_match_the_demos_privileged_state(tmp_path, demo
     bad = write_config(tmp_path / "bad.yaml", losses={"privileged_weights": [1.0, 5.0]})
     proc = train("--data", demos, "--out", tmp_path / "x.pt", "--config", bad)
     assert proc.returncode == 1 and "has 2 weights but" in proc.stderr and not (tmp_path / "x.pt").exists()
+
+
+def test_a_checkpoint_from_before_a_setting_existed_still_resumes(tmp_path, demos, config):
+    """Settings added later (the keypoint gain, privileged weights) read back as their defaults on --resume."""
+    from hypergoal.training.checkpoint import save_checkpoint
+
+    out = tmp_path / "old.pt"
+    args = ["--data", demos, "--config", config, "--out", out]
+    assert train(*args, "--max-steps", "2").returncode == 0
+    ckpt = load_checkpoint(out)
+    del ckpt["config"]["model"]["encoder_keypoint_temperature"], ckpt["config"]["losses"]["privileged_weights"]
+    save_checkpoint(out, {k: v for k, v in ckpt.items() if k not in ("format", "version")})
+    proc = train(*args, "--max-steps", "2", "--resume")
+    assert proc.returncode == 0 and "another config" not in proc.stderr, proc.stderr

@@ -238,7 +238,6 @@ def test_privileged_weights_scale_each_dimensions_error_and_are_checked():
     assert cfg.privileged_weights == (1.0, 5.0, 5.0) and cfg.to_dict()["privileged_weights"] == [1.0, 5.0, 5.0]
     from hypergoal.training.objective import Objective
     assert Objective(make_policy("gcbc"), cfg, None, 0).privileged_weights.tolist() == [1.0, 5.0, 5.0]
-    assert "privileged_weights" not in LossConfig().to_dict()  # configs from before the setting compare equal
     raw = TrainConfig.from_dict({"losses": {"privileged_weights": [1, 5]}}).to_dict()
     assert TrainConfig.from_dict(raw).losses.privileged_weights == (1.0, 5.0)
     for bad in ([], [1, -1], "5", [True]):

@@ -57,19 +57,17 @@ class LossConfig:
             raise ConfigError("losses.shaping_fraction must be in (0, 1].")
         weights = self.privileged_weights
         if weights is not None:
-            if (isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__") or len(weights) == 0
-                    or not all(isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0 for w in weights)):
+            if not isinstance(weights, (list, tuple)) or not weights or not all(
+                    isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0 for w in weights):
                 raise ConfigError(f"losses.privileged_weights must be null or a list of numbers >= 0, one per "
                                   f"privileged dimension, got {weights!r}.")
             object.__setattr__(self, "privileged_weights", tuple(float(w) for w in weights))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain values; unset privileged_weights are left out, so configs from before them compare equal."""
+        """Plain values (a list, not a tuple, of privileged_weights) for a checkpoint."""
         values = vars(self).copy()
-        if values["privileged_weights"] is None:
-            del values["privileged_weights"]
-        else:
-            values["privileged_weights"] = list(values["privileged_weights"])
+        if self.privileged_weights is not None:
+            values["privileged_weights"] = list(self.privileged_weights)
         return values
 
 

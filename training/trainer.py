@@ -108,7 +108,8 @@ class Trainer:
     # -- checkpoints -----------------------------------------------------------------------------------------------
     def _load(self, path: Path) -> None:
         ckpt = load_checkpoint(path)
-        if ckpt["config"] != self.cfg.to_dict():
+        # compared as parsed configs: a setting added since the checkpoint was written reads back as its default
+        if TrainConfig.from_dict(ckpt["config"]).to_dict() != self.cfg.to_dict():
             raise DataError(f"--resume: {path} was trained with another config; resume with the same --config "
                             f"and --variant, or choose another --out.")
         self.policy.load_state_dict(ckpt["state_dict"])

@@ -16,8 +16,8 @@ class ModelConfig:
     computed once per goal), gcbc (a fixed MLP on [z, z_goal, s]), hyperzero (direct per-layer heads from the goal).
 
     ``latent_dim``: image latent z; ``encoder_keypoint_temperature``: None (plain spatial softmax) or the initial
-    learned gain on the encoder's keypoint logits (see ConvEncoder); ``proprio_embed_dim``: encoded proprioception; ``policy_hidden``: hidden widths
-    of the target MLP pi; ``cond_dim``: conditioning embedding alpha fed to the hypernetwork; ``blocks``/``width``/
+    learned gain on the encoder's keypoint logits (see ConvEncoder); ``proprio_embed_dim``: encoded proprioception;
+    ``policy_hidden``: hidden widths of the target MLP pi; ``cond_dim``: conditioning embedding alpha fed to the hypernetwork; ``blocks``/``width``/
     ``rank``/``probe_rank``/``step_init``: HyPoGen refinement; ``gcbc_hidden``: the GCBC MLP (sized to a comparable
     parameter count); ``hyperzero_rank``/``hyperzero_width``: its heads; ``dynamics_hidden``: the latent model Phi.
     """
@@ -63,8 +63,4 @@ class ModelConfig:
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain values; an unset keypoint temperature is left out, so configs from before it compare equal."""
-        values = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-        if values["encoder_keypoint_temperature"] is None:
-            del values["encoder_keypoint_temperature"]
-        return values
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
