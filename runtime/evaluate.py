@@ -6,7 +6,8 @@
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
 goal detection says done (latent distance < epsilon for the manifest's hold ticks) or the episode limit. Per
-rollout: the simulator's success signal at that moment (env success), the runtime's verdict (auto success), steps.
+rollout: the simulator's success signal at that moment (env success), the runtime's verdict (auto success), steps,
+and how far the TCP and the task's objects ended from the goal scene's (simulator state, metres).
 Written next to report.json: report.md (a table), success.png (bars) and goal_distance.png (latent distance over
 time of the first rollouts). Exit codes: 0 done, 1 bad input, 2 usage.
 """
@@ -46,6 +47,18 @@ class Rollout:
     final_distance: float | None
     distances: np.ndarray
     step_ms: np.ndarray
+    #: where the rollout ended against the goal scene (the expert's final state), from simulator state: the TCP's
+    #: distance [m] and the largest distance of one of the task's keypoints (objects, handles) [m; None: none]
+    final_tcp_from_goal_m: float | None = None
+    final_keypoint_from_goal_m: float | None = None
+
+
+def scene_offsets_m(now: dict[str, np.ndarray], goal: dict[str, np.ndarray]) -> tuple[float, float | None]:
+    """(TCP distance, largest keypoint distance) [m] between two ``SimArm.privileged()`` states: why a success
+    went undetected (arm not home: the first is large; object placed elsewhere on its target: the second)."""
+    tcp_m = float(np.linalg.norm(now["eef_pos"] - goal["eef_pos"]))
+    keypoints = np.linalg.norm(now["object_pos"] - goal["object_pos"], axis=1)
+    return tcp_m, float(keypoints.max()) if keypoints.size else None
 
 
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
@@ -64,12 +77,14 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
         cfg = LoopConfig.load(policy, max_steps=limit)
         for seed in seeds:
             goal = run_expert_episode(goal_sim, task, difficulty, seed).images[-1]  # unperturbed, like goal.png
+            goal_state = goal_sim.privileged()
             policy.set_goal(goal)
             arm = InProcessSimArm(task, difficulty, seed, realtime=False, sim=sim)
             with arm:
                 result = ControlLoop(arm, policy, cfg).run()
+                offsets = scene_offsets_m(sim.privileged(), goal_state)
             rollouts.append(Rollout(seed, bool(result.env_success), result.auto_success, result.steps,
-                                    result.final_distance, result.distances, result.compute_ms))
+                                    result.final_distance, result.distances, result.compute_ms, *offsets))
             bar.update(1)
             bar.set_postfix(success=sum(r.env_success for r in rollouts))
     bar.close()
@@ -128,7 +143,8 @@ def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout]
                  control_hz: float) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     per = [{"seed": r.seed, "env_success": r.env_success, "auto_success": r.auto_success, "steps": r.steps,
-            "final_distance": r.final_distance} for r in rollouts]
+            "final_distance": r.final_distance, "final_tcp_from_goal_m": r.final_tcp_from_goal_m,
+            "final_keypoint_from_goal_m": r.final_keypoint_from_goal_m} for r in rollouts]
     report = {**header, **summary, "rollouts": per}
     tmp = out.with_name(out.name + ".partial")
     tmp.write_text(json.dumps(report, indent=2))

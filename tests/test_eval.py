@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.runtime.evaluate import Rollout, summarise
+from hypergoal.runtime.evaluate import Rollout, scene_offsets_m, summarise
 from tests.export_fixtures import make_checkpoint
 
 
@@ -36,6 +36,8 @@ def test_report_json_markdown_and_plots(bundle, tmp_path):
     assert report["episodes"] == 2 and [r["seed"] for r in report["rollouts"]] == [10000, 10001]
     assert all(r["steps"] == 6 and not r["auto_success"] for r in report["rollouts"])  # epsilon ~0: never done
     assert report["auto_success_rate"] == 0.0
+    for r in report["rollouts"]:  # 6 ticks from the reset: nowhere near the expert's final pose
+        assert r["final_tcp_from_goal_m"] > 0.02 and r["final_keypoint_from_goal_m"] is not None
     assert "| goal | reach | d0 | 2 |" in (tmp_path / "r" / "report.md").read_text()
     for png in ("success.png", "goal_distance.png"):
         assert cv2.imread(str(tmp_path / "r" / png)) is not None
@@ -61,3 +63,24 @@ def test_summary_rates():
     s = summarise([mk(True, True), mk(True, False), mk(False, False), mk(False, True)])
     assert s["success_rate"] == 0.5 and s["auto_success_rate"] == 0.5
     assert s["detection_accuracy"] == 0.5 and s["detection_recall"] == 0.5 and s["detection_precision"] == 0.5
+
+
+def test_scene_offsets_tell_arm_not_home_from_object_elsewhere():
+    """Real sim: the pick_place expert ends with the cube on the plate and the arm back home. From the reset (arm
+    home, cube at its start) the TCP is where the goal's is, the cube is not; mid-episode the arm is away."""
+    from hypergoal.sim_bridge.episode import run_expert_episode
+    from hypergoal.sim_bridge.sim_arm import SimArm
+
+    with SimArm() as sim:
+        episode = run_expert_episode(sim, "pick_place", "d0", 10000)
+        goal = sim.privileged()
+        assert scene_offsets_m(goal, goal) == (0.0, 0.0)
+        sim.reset("pick_place", "d0", 10000, render=False)
+        start = sim.privileged()
+        tcp_m, keypoint_m = scene_offsets_m(start, goal)
+        assert tcp_m < 0.03 and keypoint_m > 0.05
+        cube_moved_m = np.linalg.norm(start["object_pos"][0] - goal["object_pos"][0])
+        assert keypoint_m == pytest.approx(cube_moved_m)  # the plates stay put: the cube is the largest offset
+        t = len(episode.eef_pos) // 3  # a third of the way through the demo: the hand is out reaching
+        mid = {"eef_pos": episode.eef_pos[t], "object_pos": episode.object_pos[t].reshape(-1, 3)}
+        assert scene_offsets_m(mid, goal)[0] > 0.05
