@@ -19,7 +19,7 @@ import functools
 import json
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -51,6 +51,8 @@ class Rollout:
     #: distance [m] and the largest distance of one of the task's keypoints (objects, handles) [m; None: none]
     final_tcp_from_goal_m: float | None = None
     final_keypoint_from_goal_m: float | None = None
+    #: with ``evaluate(trace_success=True)``: the simulator's success signal after each tick's command, (steps,) bool
+    success_trace: np.ndarray | None = None
 
 
 def scene_offsets_m(now: dict[str, np.ndarray], goal: dict[str, np.ndarray]) -> tuple[float, float | None]:
@@ -61,13 +63,39 @@ def scene_offsets_m(now: dict[str, np.ndarray], goal: dict[str, np.ndarray]) -> 
     return tcp_m, float(keypoints.max()) if keypoints.size else None
 
 
+def goal_stop_tick(distances: np.ndarray, epsilon: float, hold_ticks: int) -> int | None:
+    """The tick at which the control loop's goal detection stops a run with this latent-distance trace (steps,):
+    the first tick ending ``hold_ticks`` consecutive ticks below ``epsilon``; None if it never does."""
+    run = 0
+    for tick, below in enumerate(np.asarray(distances) < epsilon):
+        run = run + 1 if below else 0
+        if run >= hold_ticks:
+            return tick
+    return None
+
+
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
-             camera_perturbation: dict[str, float] | None = None, progress: bool = True) -> list[Rollout]:
+             camera_perturbation: dict[str, float] | None = None, progress: bool = True, detection: bool = True,
+             trace_success: bool = False) -> list[Rollout]:
     """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
-    ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not."""
+    ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not.
+    ``detection=False`` runs every rollout to the episode limit; ``trace_success`` records the simulator's
+    success signal after every tick (``Rollout.success_trace``)."""
     from hypergoal.sim_bridge.episode import run_expert_episode
     from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
     from hypergoal.sim_bridge.sim_driver import InProcessSimArm
+
+    class TracedSimArm(InProcessSimArm):
+        """Records the simulator's success signal after each command."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.success_trace: list[bool] = []
+
+        def send(self, joint_targets_rad, gripper):
+            sent = super().send(joint_targets_rad, gripper)
+            self.success_trace.append(bool(self.sim.success()))
+            return sent
 
     perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
     rollouts = []
@@ -75,16 +103,18 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
     with SimArm() as goal_sim, SimArm(camera_perturbation=perturbation) as sim:
         limit = max_steps or sim.cfg.max_episode_steps
         cfg = LoopConfig.load(policy, max_steps=limit)
+        cfg = cfg if detection else replace(cfg, epsilon=None)
         for seed in seeds:
             goal = run_expert_episode(goal_sim, task, difficulty, seed).images[-1]  # unperturbed, like goal.png
             goal_state = goal_sim.privileged()
             policy.set_goal(goal)
-            arm = InProcessSimArm(task, difficulty, seed, realtime=False, sim=sim)
+            arm = (TracedSimArm if trace_success else InProcessSimArm)(task, difficulty, seed, realtime=False, sim=sim)
             with arm:
                 result = ControlLoop(arm, policy, cfg).run()
                 offsets = scene_offsets_m(sim.privileged(), goal_state)
             rollouts.append(Rollout(seed, bool(result.env_success), result.auto_success, result.steps,
-                                    result.final_distance, result.distances, result.compute_ms, *offsets))
+                                    result.final_distance, result.distances, result.compute_ms, *offsets,
+                                    np.array(arm.success_trace, bool) if trace_success else None))
             bar.update(1)
             bar.set_postfix(success=sum(r.env_success for r in rollouts))
     bar.close()

@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.runtime.evaluate import Rollout, scene_offsets_m, summarise
+from hypergoal.runtime.evaluate import Rollout, evaluate, goal_stop_tick, scene_offsets_m, summarise
+from hypergoal.runtime.policy import Policy
 from tests.export_fixtures import make_checkpoint
 
 
@@ -84,3 +85,33 @@ def test_scene_offsets_tell_arm_not_home_from_object_elsewhere():
         t = len(episode.eef_pos) // 3  # a third of the way through the demo: the hand is out reaching
         mid = {"eef_pos": episode.eef_pos[t], "object_pos": episode.object_pos[t].reshape(-1, 3)}
         assert scene_offsets_m(mid, goal)[0] > 0.05
+
+
+def test_goal_stop_tick_needs_hold_consecutive_ticks():
+    d = np.array([5.0, 0.5, 0.5, 5.0, 0.5, 0.5, 0.5, 0.5])
+    assert goal_stop_tick(d, 1.0, 3) == 6  # the first pair is broken by tick 3
+    assert goal_stop_tick(d, 1.0, 2) == 2
+    assert goal_stop_tick(d, 0.5, 1) is None  # strictly below, as the loop
+    assert goal_stop_tick(d, 6.0, 3) == 2
+
+
+def test_a_run_to_the_end_predicts_what_any_epsilon_would_do(bundle):
+    """Real Policy, loop and sim, lockstep: a run with detection off and a run with epsilon E stop agree — the
+    second stops at goal_stop_tick(trace of the first, E) with the success signal the first recorded there."""
+    policy = Policy.from_bundle(bundle)
+    seeds = [10000, 10001]
+    full = evaluate(policy, "reach", "d0", seeds, max_steps=12, progress=False, detection=False, trace_success=True)
+    assert all(r.steps == 12 and len(r.success_trace) == 12 and not r.auto_success for r in full)
+    epsilon = float(np.median(np.concatenate([r.distances for r in full])))
+    policy.epsilon = epsilon
+    stopped = evaluate(policy, "reach", "d0", seeds, max_steps=12, progress=False, trace_success=True)
+    stopped_any = False
+    for a, b in zip(full, stopped):
+        tick = goal_stop_tick(a.distances, epsilon, policy.goal_hold_ticks)
+        np.testing.assert_allclose(b.distances, a.distances[:b.steps], rtol=1e-6)
+        if tick is None:
+            assert b.steps == 12 and not b.auto_success
+        else:
+            stopped_any = True
+            assert b.steps == tick + 1 and b.auto_success and b.env_success == a.success_trace[tick]
+    assert stopped_any
