@@ -229,6 +229,8 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             "policy_input": ["latent_prev", "latent_current", "proprio_embed_prev", "proprio_embed"],
             "theta": policy.layout.to_dict() if policy.uses_theta else None,
             "goal": {"epsilon": eps, "metric": "euclidean", "hold_ticks": DEFAULT_GOAL_HOLD_TICKS,
+                     "epsilon_source": ("--epsilon" if epsilon is not None else
+                                        "held-out demos" if eps is not None else None),
                      "calibration": calibration},
             "robot": _robot_section(arm),
             "control": {"rate_hz": control_hz},

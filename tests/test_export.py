@@ -118,6 +118,7 @@ def test_manifest_hashes_match_and_describe_the_model(bundles):
     assert raw["image"]["height_px"] == 64 and raw["image"]["size_px"] == 32
     assert len(raw["robot"]["joint_names"]) == 7 and raw["control"]["rate_hz"] > 0
     assert raw["goal"]["epsilon"] == pytest.approx(raw["goal"]["calibration"]["epsilon"])
+    assert raw["goal"]["epsilon_source"] == "held-out demos"
 
 
 def test_a_changed_byte_or_a_missing_file_is_refused(bundles, tmp_path):
@@ -166,8 +167,10 @@ def test_without_demos_parity_uses_random_inputs_and_epsilon_stays_unset(tmp_pat
     result = export_bundle(ckpt, tmp_path / "b", **QUIET)
     assert result.parity["samples"].startswith("random inputs")
     assert result.epsilon is None and read_manifest(tmp_path / "b").raw["goal"]["epsilon"] is None
+    assert read_manifest(tmp_path / "b").raw["goal"]["epsilon_source"] is None
     result = export_bundle(ckpt, tmp_path / "b", force=True, epsilon=0.7, **QUIET)
     assert read_manifest(tmp_path / "b").epsilon == 0.7
+    assert read_manifest(tmp_path / "b").raw["goal"]["epsilon_source"] == "--epsilon"
 
 
 def test_int8_reports_joint_error_and_refuses_beyond_its_bound(tmp_path, demos):
