@@ -23,13 +23,21 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file); "...sharp"
-# the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x).
-ORDER = ["fullsharp", "gcbcsharp", "gcbcsharp2200e48", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
+# the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x);
+# "...eps" the same bundle exported again with the goal threshold chosen in closed loop (bench/epsilon_closed_loop.py).
+ORDER = ["fullsharp", "gcbcsharp", "goalsharp", "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
+         "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
          "gcbcsharp": "**GCBC, cube-locating encoder** (task_chunk8_sharp*.yaml)",
-         "gcbcsharp2200e48": "**GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs**",
+         "gcbcsharp2200e48": "GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs",
+         "gcbcsharp2200e48eps": "**GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs, "
+                                "goal threshold chosen in closed loop**",
+         "gcbcsharpeps": "GCBC, cube-locating encoder, goal threshold chosen in closed loop",
+         "goalsharp": "**Hyper-GoalNet G, cube-locating encoder**",
+         "hyperzerosharp": "**HyperZero, cube-locating encoder**",
+         "noshapingsharp": "**full without latent shaping, cube-locating encoder** (task_noshaping_sharp.yaml)",
          "full": "Hyper-GoalNet (full)", "gcbc": "GCBC", "goal": "Hyper-GoalNet G", "hyperzero": "HyperZero",
          "noshaping": "full without latent shaping", "fullk1": "Hyper-GoalNet (full), chunk 1",
          "gcbck1": "GCBC, chunk 1", "goalk1": "Hyper-GoalNet G, chunk 1", "hyperzerok1": "HyperZero, chunk 1",
