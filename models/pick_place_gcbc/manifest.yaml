@@ -4,7 +4,7 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-15T01:20:58+00:00'
+created_utc: '2026-12-15T02:38:15+00:00'
 checkpoint:
   file: model.pt
   sha256: c20468fb109cae13b9afb418f667a4d6ca5d213d97a6c2253080538f8bbb5bda
@@ -173,9 +173,10 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 1.5917965173721313
+  epsilon: 2.467
   metric: euclidean
   hold_ticks: 3
+  epsilon_source: --epsilon
   calibration:
     epsilon: 1.5917965173721313
     accuracy: 1.0
