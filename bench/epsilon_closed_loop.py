@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hypergoal.runtime.evaluate import evaluate, goal_stop_tick
+from hypergoal.runtime.evaluate import detection_rates, evaluate, goal_stop_tick
 from hypergoal.runtime.policy import Policy
 
 #: candidate thresholds, as multiples of the bundle's epsilon
@@ -39,11 +39,7 @@ def outcomes(traces: list[tuple[np.ndarray, np.ndarray]], epsilon: float, hold_t
         tick = goal_stop_tick(distances, epsilon, hold_ticks)
         auto.append(tick is not None)
         env.append(bool(success[-1] if tick is None else success[tick]))
-    env, auto = np.array(env), np.array(auto)
-    return {"epsilon": float(epsilon), "success_rate": float(env.mean()), "auto_success_rate": float(auto.mean()),
-            "detection_accuracy": float((env == auto).mean()),
-            "detection_recall": float(auto[env].mean()) if env.any() else None,
-            "detection_precision": float(env[auto].mean()) if auto.any() else None}
+    return {"epsilon": float(epsilon), **detection_rates(env, auto)}
 
 
 def main() -> int:

@@ -137,15 +137,21 @@ def _progress(total: int, desc: str, enabled: bool):
     return _Silent()
 
 
-def summarise(rollouts: list[Rollout]) -> dict:
-    """Aggregate rates; detection accuracy/recall compare the runtime's verdict with the simulator's."""
-    env = np.array([r.env_success for r in rollouts])
-    auto = np.array([r.auto_success for r in rollouts])
-    steps_ms = np.concatenate([r.step_ms for r in rollouts]) if rollouts else np.zeros(0)
-    return {"episodes": len(rollouts), "success_rate": float(env.mean()), "auto_success_rate": float(auto.mean()),
+def detection_rates(env_success, auto_success) -> dict:
+    """Success and auto-success rates, and detection accuracy, recall (successes detected) and precision
+    (detections the simulator confirms; None without any), from per-rollout bools (N,)."""
+    env, auto = np.asarray(env_success, bool), np.asarray(auto_success, bool)
+    return {"success_rate": float(env.mean()), "auto_success_rate": float(auto.mean()),
             "detection_accuracy": float((env == auto).mean()),
             "detection_recall": float(auto[env].mean()) if env.any() else None,
-            "detection_precision": float(env[auto].mean()) if auto.any() else None,
+            "detection_precision": float(env[auto].mean()) if auto.any() else None}
+
+
+def summarise(rollouts: list[Rollout]) -> dict:
+    """Aggregate rates; detection accuracy/recall compare the runtime's verdict with the simulator's."""
+    steps_ms = np.concatenate([r.step_ms for r in rollouts]) if rollouts else np.zeros(0)
+    return {"episodes": len(rollouts),
+            **detection_rates([r.env_success for r in rollouts], [r.auto_success for r in rollouts]),
             "steps_median": float(np.median([r.steps for r in rollouts])),
             "step_ms_median": float(np.median(steps_ms)) if steps_ms.size else None,
             "step_ms_p99": float(np.percentile(steps_ms, 99)) if steps_ms.size else None}
