@@ -4,15 +4,15 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-14T22:09:02+00:00'
+created_utc: '2026-12-15T03:15:34+00:00'
 checkpoint:
   file: model.pt
-  sha256: af08e035a7fafc3b2bdb434cbe95bf12f8ad3a593e56234030e9dd3070d92a66
+  sha256: 81d5c3d3edfb032bec9264db47fdd01ac3d2f5402462df4375f58249443a6cb3
   seed: 0
   progress:
     stage: 3
-    epoch: 48
-    step: 60192
+    epoch: 12
+    step: 9126
 training:
   tasks:
   - sweep
@@ -20,8 +20,8 @@ training:
   - d0
   - d1
   - d2
-  demos: 1400
-  frames: 356762
+  demos: 600
+  frames: 143271
 graphs:
   encoder:
     file: encoder.onnx
@@ -116,23 +116,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - -0.011998054571449757
-  - 0.19973237812519073
-  - 0.008840824477374554
-  - -2.337329626083374
-  - -0.008855330757796764
-  - 0.9628888964653015
-  - -0.07571709901094437
-  - 0.018905997276306152
+  - -0.03032902255654335
+  - 0.1939951628446579
+  - 0.020845726132392883
+  - -2.3372459411621094
+  - -0.018268495798110962
+  - 0.956926703453064
+  - -0.16658706963062286
+  - 0.019978558644652367
   std:
-  - 0.23512326180934906
-  - 0.27964627742767334
-  - 0.1412605494260788
-  - 0.22459377348423004
-  - 0.11149585992097855
-  - 0.21251331269741058
-  - 0.7946105599403381
-  - 0.10688727349042892
+  - 0.23372028768062592
+  - 0.27999424934387207
+  - 0.1418495774269104
+  - 0.20846505463123322
+  - 0.11368309706449509
+  - 0.21233731508255005
+  - 0.7940592169761658
+  - 0.1100277379155159
   embed_dim: 16
 action:
   dim: 8
@@ -148,22 +148,22 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - -0.012000001035630703
-  - 0.19863703846931458
-  - 0.008864248171448708
-  - -2.337435245513916
-  - -0.008946544490754604
-  - 0.9628719687461853
-  - -0.07433360815048218
+  - -0.030342359095811844
+  - 0.19292812049388885
+  - 0.020914703607559204
+  - -2.337369203567505
+  - -0.018316548317670822
+  - 0.9568766951560974
+  - -0.16338859498500824
   - 0.0
   std:
-  - 0.2356639802455902
-  - 0.2823135554790497
-  - 0.1418697088956833
-  - 0.2252240777015686
-  - 0.11144958436489105
-  - 0.21315518021583557
-  - 0.7953682541847229
+  - 0.2342212200164795
+  - 0.28263434767723083
+  - 0.14244799315929413
+  - 0.20911575853824615
+  - 0.1136346235871315
+  - 0.21295328438282013
+  - 0.7951821684837341
   - 0.0010000000474974513
   ensemble_decay: 0.1
 policy_input:
@@ -173,19 +173,20 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 0.8111698627471924
+  epsilon: 1.2219765186309814
   metric: euclidean
   hold_ticks: 3
+  epsilon_source: held-out demos
   calibration:
-    epsilon: 0.8111698627471924
+    epsilon: 1.2219765186309814
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 620
-    negatives: 8926
-    goal_distance_median: 0.022628378123044968
-    non_goal_distance_median: 5.715627670288086
+    positives: 627
+    negatives: 7566
+    goal_distance_median: 0.01668999157845974
+    non_goal_distance_median: 4.433770656585693
     demos: 60
 robot:
   name: panda
@@ -229,19 +230,19 @@ control:
 parity:
   samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 2.294778823852539e-06
+    latent_max_abs: 1.9073486328125e-06
     theta_max_abs: null
-    action_norm_max_abs: 6.9141387939453125e-06
-    joint_max_abs_rad: 1.291858211516228e-06
-    joint_median_abs_rad: 5.369760458506789e-08
+    action_norm_max_abs: 2.1457672119140625e-06
+    joint_max_abs_rad: 1.7062758388419752e-06
+    joint_median_abs_rad: 4.7412058279405755e-08
   fp16:
-    latent_max_abs: 2.294778823852539e-06
+    latent_max_abs: 1.9073486328125e-06
     theta_max_abs: null
-    action_norm_max_abs: 0.001337498426437378
-    joint_max_abs_rad: 0.0003812522627413273
-    joint_median_abs_rad: 1.7162656149594113e-05
+    action_norm_max_abs: 0.0006139278411865234
+    joint_max_abs_rad: 0.0002470308099873364
+    joint_median_abs_rad: 1.1829880349978339e-05
     limit_joint_max_abs_rad: 0.005
 files:
-  encoder.onnx: ec3b49f8acf5803f543a3064c56f213292d21b8f294c43da02884076e71f0aa4
-  policy.onnx: 13ea321f8c0d7a4c5afc0a089f2351474b8523d1df555fc7a5b2e6c188a544a6
-  proprio.onnx: c80ce595150684d8133d4222cfbd67fce0fa41fe635098422e4ba3abae411364
+  encoder.onnx: 3ecae566125b413ad4646e37ae9743a0891455d22cc5419322c63a16a0b6255a
+  policy.onnx: 692d59a79394d4824ed898887043f81c52093b5f6bfda00000849fff04e5d4ac
+  proprio.onnx: 94c723dd01cdf9e70f559e52581c7350b42d1d00c95af7a6ae5c7a5f444c5be7
