@@ -5,6 +5,7 @@ pick_place:
   gcbc: pick_place_gcbc
 stack:
   gcbc: stack_gcbc
+  full: stack_full       # Hyper-GoalNet, as good as the GCBC on stack (hypergoal-run --variant full)
 drawer:
   gcbc: drawer_gcbc
 sweep:
