@@ -28,6 +28,7 @@ import numpy as np
 from hypergoal.cli_util import print_summary, run_cli
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
+from hypergoal.runtime.compare import wilson_interval
 from hypergoal.runtime.goal import check_variant, default_bundle
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.plot import plot_distance
@@ -148,10 +149,12 @@ def detection_rates(env_success, auto_success) -> dict:
 
 
 def summarise(rollouts: list[Rollout]) -> dict:
-    """Aggregate rates; detection accuracy/recall compare the runtime's verdict with the simulator's."""
+    """Aggregate rates, the success rate's Wilson 95 % interval; detection accuracy/recall compare the runtime's
+    verdict with the simulator's."""
     steps_ms = np.concatenate([r.step_ms for r in rollouts]) if rollouts else np.zeros(0)
     return {"episodes": len(rollouts),
             **detection_rates([r.env_success for r in rollouts], [r.auto_success for r in rollouts]),
+            "success_ci95": list(wilson_interval(sum(r.env_success for r in rollouts), len(rollouts))),
             "steps_median": float(np.median([r.steps for r in rollouts])),
             "step_ms_median": float(np.median(steps_ms)) if steps_ms.size else None,
             "step_ms_p99": float(np.percentile(steps_ms, 99)) if steps_ms.size else None}
@@ -186,10 +189,11 @@ def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout]
     tmp.write_text(json.dumps(report, indent=2))
     tmp.replace(out)
     fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
-    md = ["| bundle | task | difficulty | episodes | success | auto success | detection acc. | detection recall | "
-          "step ms (median / p99) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    low, high = summary["success_ci95"]
+    md = ["| bundle | task | difficulty | episodes | success (95 % CI) | auto success | detection acc. | "
+          "detection recall | step ms (median / p99) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
           f"| {header['variant']} | {header['task']} | {header['difficulty']} | {summary['episodes']} | "
-          f"{fmt(summary['success_rate'])} | {fmt(summary['auto_success_rate'])} | "
+          f"{fmt(summary['success_rate'])} ({low:.2f}-{high:.2f}) | {fmt(summary['auto_success_rate'])} | "
           f"{fmt(summary['detection_accuracy'])} | {fmt(summary['detection_recall'])} | "
           f"{fmt(summary['step_ms_median'])} / {fmt(summary['step_ms_p99'])} |"]
     out.with_suffix(".md").write_text("\n".join(md) + "\n")

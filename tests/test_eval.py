@@ -39,7 +39,8 @@ def test_report_json_markdown_and_plots(bundle, tmp_path):
     assert report["auto_success_rate"] == 0.0
     for r in report["rollouts"]:  # 6 ticks from the reset: nowhere near the expert's final pose
         assert r["final_tcp_from_goal_m"] > 0.02 and r["final_keypoint_from_goal_m"] is not None
-    assert "| goal | reach | d0 | 2 |" in (tmp_path / "r" / "report.md").read_text()
+    assert report["success_ci95"][0] == 0.0 and report["success_ci95"][1] == pytest.approx(0.658, abs=1e-3)
+    assert "| goal | reach | d0 | 2 | 0.00 (0.00-0.66) |" in (tmp_path / "r" / "report.md").read_text()
     for png in ("success.png", "goal_distance.png"):
         assert cv2.imread(str(tmp_path / "r" / png)) is not None
 
@@ -64,6 +65,8 @@ def test_summary_rates():
     s = summarise([mk(True, True), mk(True, False), mk(False, False), mk(False, True)])
     assert s["success_rate"] == 0.5 and s["auto_success_rate"] == 0.5
     assert s["detection_accuracy"] == 0.5 and s["detection_recall"] == 0.5 and s["detection_precision"] == 0.5
+    low, high = s["success_ci95"]  # Wilson, 2 of 4: centre 0.5, half-width sqrt(1/16 + z^2/64) = 0.3500
+    assert low == pytest.approx(0.1500, abs=5e-4) and high == pytest.approx(0.8500, abs=5e-4)
 
 
 def test_scene_offsets_tell_arm_not_home_from_object_elsewhere():
