@@ -34,7 +34,7 @@ NAMES = {"fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chu
          "gcbcsharp2200e48": "GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs",
          "gcbcsharp2200e48eps": "**GCBC, cube-locating encoder, 2200 demos (recovery data), 48 policy epochs, "
                                 "goal threshold chosen in closed loop**",
-         "gcbcsharpeps": "GCBC, cube-locating encoder, goal threshold chosen in closed loop",
+         "gcbcsharpeps": "**GCBC, cube-locating encoder, goal threshold chosen in closed loop**",
          "goalsharp": "**Hyper-GoalNet G, cube-locating encoder**",
          "hyperzerosharp": "**HyperZero, cube-locating encoder**",
          "noshapingsharp": "**full without latent shaping, cube-locating encoder** (task_noshaping_sharp.yaml)",

@@ -4,7 +4,7 @@ variant: gcbc
 conditioning: none
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-15T03:15:34+00:00'
+created_utc: '2026-12-15T05:25:38+00:00'
 checkpoint:
   file: model.pt
   sha256: 81d5c3d3edfb032bec9264db47fdd01ac3d2f5402462df4375f58249443a6cb3
@@ -173,10 +173,10 @@ policy_input:
 - proprio_embed
 theta: null
 goal:
-  epsilon: 1.2219765186309814
+  epsilon: 1.435822409391403
   metric: euclidean
   hold_ticks: 3
-  epsilon_source: held-out demos
+  epsilon_source: --epsilon
   calibration:
     epsilon: 1.2219765186309814
     accuracy: 1.0
