@@ -10,3 +10,4 @@ drawer:
   gcbc: drawer_gcbc
 sweep:
   gcbc: sweep_gcbc
+  full: sweep_full       # Hyper-GoalNet (training seed 1), ahead of the GCBC at d1 (hypergoal-run --variant full)
