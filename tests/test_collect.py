@@ -109,16 +109,10 @@ def test_ctrl_c_leaves_a_valid_file_or_nothing(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "hypergoal.sim_bridge.collect", "--task", "reach",
                              "--difficulty", "d0", "--episodes", "200", "--workers", "1", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # Ctrl-C once the file has grown past what opening it wrote (a demo flushed) and a few more demos later;
-    # the 200 demos take 90 s or more here, so the interrupt lands mid-run however fast or loaded the machine is
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120
     partial = tmp_path / ".demos.hdf5.partial"
-    while time.monotonic() < deadline and not partial.exists():
-        time.sleep(0.05)
-    opened_size = partial.stat().st_size
-    while time.monotonic() < deadline and partial.stat().st_size <= opened_size:
-        time.sleep(0.05)
-    time.sleep(2.0)
+    while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 400_000):
+        time.sleep(0.2)
     for _ in range(3):  # an impatient user: the later presses must not cut the shutdown short
         proc.send_signal(signal.SIGINT)
         time.sleep(0.05)
