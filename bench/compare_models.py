@@ -45,7 +45,7 @@ def main() -> int:
             pairs.append((d, pair_reports(*(json.loads(x.read_text()) for x in paths))))
         pooled = reduce(lambda x, y: x + y, (q for _, q in pairs))
         for d, q in [*pairs, ("pooled", pooled)]:
-            print(f"| {task} | {a} | {b} | {d} | {_rate(q.both + q.only_a, q.n)} | {_rate(q.both + q.only_b, q.n)} | "
+            print(f"| {task} | {a} | {b} | {d} | {_rate(q.solved_a, q.n)} | {_rate(q.solved_b, q.n)} | "
                   f"{q.only_a} | {q.only_b} | {q.p_value:.3f} |")
     return 0
 

@@ -42,7 +42,7 @@ def mcnemar_exact_p(only_a: int, only_b: int) -> float:
 
 @dataclass(frozen=True)
 class Paired:
-    """Two models on the same seeds: rollouts both solved, only A, only B, neither; A's and B's rates."""
+    """Two models on the same seeds: rollouts both solved, only A, only B, neither; each one's count and rate."""
     both: int
     only_a: int
     only_b: int
@@ -53,12 +53,20 @@ class Paired:
         return self.both + self.only_a + self.only_b + self.neither
 
     @property
+    def solved_a(self) -> int:
+        return self.both + self.only_a
+
+    @property
+    def solved_b(self) -> int:
+        return self.both + self.only_b
+
+    @property
     def rate_a(self) -> float:
-        return (self.both + self.only_a) / self.n
+        return self.solved_a / self.n
 
     @property
     def rate_b(self) -> float:
-        return (self.both + self.only_b) / self.n
+        return self.solved_b / self.n
 
     @property
     def p_value(self) -> float:
