@@ -1,7 +1,7 @@
 """Runtime benchmark (DESIGN §6): per-step compute of the ONNX runtime vs torch eager on the same checkpoint, in one
 run, for the full variant and the G-variant; runtime RSS and start-to-first-command time.
 
-    python bench/bench_runtime.py [--full models/pick_place_d0_full.pt] [--goal runs/variants/goal/model.pt]
+    python bench/bench_runtime.py [--full models/pick_place_d0_full.pt] [--goal G_MODEL.pt]
 
 Per-step = one control tick's policy work from a raw 128x128 frame and joint state: encode (z_(t-1) cached),
 theta (every step for full, once per goal for G), the target MLP, ensembling, de-normalisation. Both sides run
@@ -65,6 +65,25 @@ def _time(fn, frames, joints, repeats: int) -> np.ndarray:
     return np.array(out[len(frames):]) * 1e3  # drop the first pass (warm-up)
 
 
+def untrained_like(ckpt_path: Path, variant: str, out: Path) -> Path:
+    """A checkpoint of ``variant`` with the sizes, encoder and statistics of ``ckpt_path`` and fresh weights for
+    the rest: what a trained one costs per step, for timing when no trained checkpoint of ``variant`` is at hand."""
+    from hypergoal.training.checkpoint import save_checkpoint
+    from hypergoal.training.config import TrainConfig
+    from hypergoal.training.trainer import build_policy
+
+    ckpt = load_checkpoint(ckpt_path)
+    raw = TrainConfig.from_dict(ckpt["config"]).to_dict()
+    raw["model"]["variant"] = variant
+    cfg = TrainConfig.from_dict(raw)
+    torch.manual_seed(0)
+    policy = build_policy(cfg, ckpt["dims"])
+    state = policy.state_dict()
+    state.update({k: v for k, v in ckpt["state_dict"].items() if k.startswith(("encoder.", "proprio."))})
+    save_checkpoint(out, {**ckpt, "config": cfg.to_dict(), "variant": variant, "state_dict": state})
+    return out
+
+
 def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp: Path) -> dict:
     bundle = tmp / name
     export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None)
@@ -85,7 +104,8 @@ def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--full", default=str(ROOT / "models/pick_place_d0_full.pt"))
-    p.add_argument("--goal", default=str(ROOT / "runs/variants/goal/model.pt"))
+    p.add_argument("--goal", default=None, help="a G-variant checkpoint (default: the --full checkpoint's encoder "
+                                               "and sizes with fresh hypernetwork weights; same cost per step)")
     p.add_argument("--repeats", type=int, default=6)
     args = p.parse_args()
     torch.set_num_threads(1)
@@ -93,9 +113,9 @@ def main() -> None:
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        for name, path in (("full", args.full), ("goal", args.goal)):
-            if Path(path).is_file():
-                results.append(bench_variant(name, Path(path), frames, joints, args.repeats, tmp))
+        goal = Path(args.goal) if args.goal else untrained_like(Path(args.full), "goal", tmp / "goal.pt")
+        for name, path in (("full", Path(args.full)), ("goal", goal)):
+            results.append(bench_variant(name, path, frames, joints, args.repeats, tmp))
         print(f"{'variant':8} {'onnx median':>12} {'p99':>8} {'torch median':>13} {'p99':>8} {'speedup':>8} "
               f"{'set_goal':>9}")
         for r in results:

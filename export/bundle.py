@@ -19,9 +19,10 @@ import torch
 from hypergoal.config import load_sim_config
 from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
-from hypergoal.export.graphs import build_graph
+from hypergoal.export.graphs import FULL_PRECISION, build_graph
 from hypergoal.export.heldout import load_held_out, training_env
-from hypergoal.export.onnx_io import DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec, store_weights_fp16
+from hypergoal.export.onnx_io import (DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec,
+                                     store_weights_fp16)
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
                                 VARIANT_GRAPHS, sha256_file, write_manifest)
 from hypergoal.robot import RobotDescription, load_robot
@@ -99,10 +100,14 @@ def _load_policy(ckpt: dict, path: Path):
 
 
 def _quantize(path: Path) -> None:
+    """int8 weights for every MatMul/Gemm but those reading a :data:`FULL_PRECISION` initializer."""
+    import onnx
     from onnxruntime.quantization import QuantType, quantize_dynamic
 
+    keep = [n.name for n in onnx.load(str(path), load_external_data=False).graph.node
+            if any(name in FULL_PRECISION for name in n.input)]
     tmp = path.with_name(path.stem + ".int8.onnx")
-    quantize_dynamic(str(path), str(tmp), weight_type=QuantType.QInt8)
+    quantize_dynamic(str(path), str(tmp), weight_type=QuantType.QInt8, nodes_to_exclude=keep)
     os.replace(tmp, path)
 
 

@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from hypergoal.training.models.policy import GoalPolicy
+from hypergoal.training.modules.hypernet import HyPoGen
 
 
 class EncoderGraph(nn.Module):
@@ -54,15 +55,40 @@ class ProprioGraph(nn.Module):
         return self.proprio(proprio_norm)
 
 
+#: initializers --int8 and --fp16 leave in float32: HyPoGen's read-outs of an update code (the buffer ``readout`` of
+#: the graphs' ``precomputed``), whose quadratic forms give an update's mean square; its variance is that minus the
+#: squared mean, which a coarser copy cancels (int8 moved a small model's joint targets by 209 rad)
+FULL_PRECISION = frozenset({"precomputed.readout"})
+
+
+class _Precomputed(nn.Module):
+    """HyPoGen's read-outs of its own parameters (``HyPoGen.precompute``), computed once and held as buffers, so
+    the graph stores each as one initializer, shared by every block that reads it."""
+
+    def __init__(self, policy: GoalPolicy):
+        super().__init__()
+        self.names: tuple[str, ...] = ()
+        if isinstance(policy.hyper, HyPoGen):
+            with torch.no_grad():
+                tensors = policy.hyper.precompute()
+            self.names = tuple(tensors)
+            for name, tensor in tensors.items():
+                self.register_buffer(name, tensor.contiguous())
+
+    def get(self) -> dict[str, torch.Tensor] | None:
+        return {name: getattr(self, name) for name in self.names} or None
+
+
 class HypernetGraph(nn.Module):
     """Full variant: (z_t, z_goal) -> theta, dense in ThetaLayout order."""
 
     def __init__(self, policy: GoalPolicy):
         super().__init__()
         self.policy = policy
+        self.precomputed = _Precomputed(policy)
 
     def forward(self, latent_current: torch.Tensor, latent_goal: torch.Tensor) -> torch.Tensor:
-        return self.policy.theta(latent_current, latent_goal).dense()
+        return self.policy.theta(latent_current, latent_goal, self.precomputed.get()).dense()
 
 
 class HypernetGoalGraph(nn.Module):
@@ -71,9 +97,10 @@ class HypernetGoalGraph(nn.Module):
     def __init__(self, policy: GoalPolicy):
         super().__init__()
         self.policy = policy
+        self.precomputed = _Precomputed(policy)
 
     def forward(self, latent_goal: torch.Tensor) -> torch.Tensor:
-        return self.policy.theta(latent_goal, latent_goal).dense()
+        return self.policy.theta(latent_goal, latent_goal, self.precomputed.get()).dense()
 
 
 class GcbcPolicyGraph(nn.Module):

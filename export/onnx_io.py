@@ -10,7 +10,7 @@ from pathlib import Path
 import onnx
 import torch
 
-from hypergoal.export.graphs import GRAPH_IO
+from hypergoal.export.graphs import FULL_PRECISION, GRAPH_IO
 
 DEFAULT_OPSET = 17
 
@@ -91,7 +91,8 @@ def store_weights_fp16(path: Path) -> int:
     graph = model.graph
     kept, casts, converted = [], [], 0
     for init in graph.initializer:
-        if init.data_type != onnx.TensorProto.FLOAT or int(np.prod(init.dims)) < FP16_MIN_ELEMENTS:
+        if (init.data_type != onnx.TensorProto.FLOAT or int(np.prod(init.dims)) < FP16_MIN_ELEMENTS
+                or init.name in FULL_PRECISION):
             kept.append(init)
             continue
         half = numpy_helper.from_array(numpy_helper.to_array(init).astype(np.float16), f"{init.name}__fp16")

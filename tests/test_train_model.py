@@ -74,7 +74,7 @@ def test_every_generated_layer_gets_gradient():
     for s in layout.layers:
         assert theta.grad[:, s.weight_offset:s.bias_offset].abs().sum() > 0
         assert theta.grad[:, s.bias_offset:s.end].abs().sum() > 0
-    for decoder in hyper.blocks[0].decode:
+    for decoder in hyper.decode:
         assert decoder.weight.grad.abs().sum() > 0
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in hyper.template.weights)
     assert hyper.steps.grad.abs().min() > 0  # every block's step size is used

@@ -112,6 +112,10 @@ class Trainer:
         if TrainConfig.from_dict(ckpt["config"]).to_dict() != self.cfg.to_dict():
             raise DataError(f"--resume: {path} was trained with another config; resume with the same --config "
                             f"and --variant, or choose another --out.")
+        if any(k.startswith("hyper.blocks.") for k in ckpt["state_dict"]):
+            raise DataError(f"--resume: {path} stores the hypernetwork block by block, as versions before the "
+                            f"stacked HyPoGen did, and its optimiser state cannot be carried over; it still "
+                            f"exports and runs, but train again without --resume (or with another --out).")
         self.policy.load_state_dict(ckpt["state_dict"])
         p = ckpt["progress"]
         self.progress = Progress(p["stage"], p["epoch"], p["step"], list(ckpt["history"]))

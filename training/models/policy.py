@@ -14,7 +14,7 @@ from hypergoal.theta import ThetaLayout
 from hypergoal.training.models.config import ModelConfig
 from hypergoal.training.modules.encoders import ConvEncoder, ProprioEncoder, to_float_image
 from hypergoal.training.modules.hypernet import HyperZeroHeads, HyPoGen
-from hypergoal.training.modules.lowrank import LowRankTheta
+from hypergoal.training.modules.lowrank import CodedTheta, LowRankTheta
 from hypergoal.training.modules.mlp import MLP
 
 
@@ -48,12 +48,14 @@ class GoalPolicy(nn.Module):
         """(B, S, S, 3) uint8 -> z (B, latent_dim)."""
         return self.encoder(to_float_image(image_uint8))
 
-    def theta(self, z_cur: torch.Tensor, z_goal: torch.Tensor) -> LowRankTheta:
-        """The target MLP's weights for each sample (factorised; ``.dense()`` gives theta (B, P))."""
+    def theta(self, z_cur: torch.Tensor, z_goal: torch.Tensor,
+              precomputed: dict[str, torch.Tensor] | None = None) -> CodedTheta | LowRankTheta:
+        """The target MLP's weights for each sample (factorised; ``.dense()`` gives theta (B, P)).
+        ``precomputed``: ``self.hyper.precompute()``, for the HyPoGen variants, to reuse it."""
         if self.cfg.variant == "full":
-            return self.hyper(self.condition(torch.cat([z_cur, z_goal], dim=-1)))
+            return self.hyper(self.condition(torch.cat([z_cur, z_goal], dim=-1)), precomputed)
         if self.cfg.variant == "goal":
-            return self.hyper(self.condition(z_goal))
+            return self.hyper(self.condition(z_goal), precomputed)
         if self.cfg.variant == "hyperzero":
             return self.hyper(z_goal)
         raise ValueError("the gcbc baseline has no generated weights")

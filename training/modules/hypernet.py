@@ -3,23 +3,29 @@
 theta^k = theta^(k-1) + eta_k * delta^k. In a block, each layer's current weights are encoded to a small vector
 e_l (through factorised probes U_l^T W_l V_l), a pseudo-forward pass runs from the conditioning embedding through
 [h, e_l] layer by layer, a pseudo-backward pass from a learned "output gradient" g(alpha) produces one update code
-per layer, and a low-rank decoder maps each code to a weight-shaped update A B^T, normalised over the whole tensor
-(LayerNorm without affine); the decoders are shared by the blocks by default. Every layer of the target MLP is
-generated. Weights stay factorised (:mod:`.lowrank`), so neither training nor the probes ever build dense
-per-sample matrices.
+per layer, and a low-rank decoder (shared by the blocks) maps each code to a weight-shaped update A B^T,
+normalised over the whole tensor (LayerNorm without affine). Every layer of the target MLP is generated.
+
+How it is computed, for speed on a CPU (training at batch 256 and the exported graph at batch 1 alike): the
+parameters of all blocks and layers are stored stacked, so a block is a few batched ops over the L layers instead
+of L times as many small ones; and since A and B are linear in the code, what a block needs of an update -- the
+mean and spread of A B^T, the later blocks' probes of it -- comes from the code through matrices precomputed once
+per forward, so no factor is built inside the loop (:class:`.lowrank.CodedTheta` keeps theta as the codes).
+``tests/hypogen_reference.py`` is the plain layer-by-layer computation this must equal.
 The baseline HyperZero (direct per-layer heads) lives here too.
 """
 
 from __future__ import annotations
 
 import math
+import re
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 
 from hypergoal.theta import ThetaLayout
-from hypergoal.training.modules.lowrank import EPS, LowRankLayer, LowRankTheta
+from hypergoal.training.modules.lowrank import EPS, CodedLayer, CodedTheta, LowRankLayer, LowRankTheta
 from hypergoal.training.modules.mlp import MLP
 
 
@@ -48,72 +54,204 @@ def _split_factors(out: torch.Tensor, out_dim: int, in_dim: int, rank: int):
     return a, b, out[:, (out_dim + in_dim) * rank:]
 
 
-def _norm_vector(x: torch.Tensor) -> torch.Tensor:
-    return (x - x.mean(-1, keepdim=True)) / torch.sqrt(x.var(-1, unbiased=False, keepdim=True) + EPS)
+def _pad(x: torch.Tensor, size: int, dim: int) -> torch.Tensor:
+    """Zero-pad ``x`` along ``dim`` (-1 or -2) to ``size``."""
+    missing = size - x.shape[dim]
+    return F.pad(x, (0, missing) if dim == -1 else (0, 0, 0, missing)) if missing else x
 
 
-def make_decoders(layout: ThetaLayout, width: int, rank: int) -> nn.ModuleList:
-    """One decoder per target layer: update code (width,) -> factors A, B and a bias update."""
-    return nn.ModuleList([nn.Linear(width, rank * (s.out_dim + s.in_dim) + s.out_dim) for s in layout.layers])
-
-
-class RefineBlock(nn.Module):
-    """One refinement step: reads alpha and the current layers, adds eta * normalised updates to every layer."""
-
-    def __init__(self, layout: ThetaLayout, cond_dim: int, width: int, rank: int, probe_rank: int,
-                 decoders: nn.ModuleList | None = None):
-        super().__init__()
-        self.layers = layout.layers
-        self.rank = rank
-        self.probe_out = nn.ParameterList([nn.Parameter(torch.randn(s.out_dim, probe_rank) / math.sqrt(s.out_dim))
-                                           for s in self.layers])
-        self.probe_in = nn.ParameterList([nn.Parameter(torch.randn(s.in_dim, probe_rank) / math.sqrt(s.in_dim))
-                                          for s in self.layers])
-        self.encode = nn.ModuleList([nn.Linear(probe_rank * probe_rank + probe_rank, width) for _ in self.layers])
-        self.start = nn.Linear(cond_dim, width)
-        self.forward_steps = nn.ModuleList([nn.Linear(2 * width, width) for _ in self.layers])
-        self.output_grad = nn.Linear(cond_dim, width)
-        self.backward_steps = nn.ModuleList([nn.Linear(3 * width, width) for _ in self.layers])
-        self.decode = decoders if decoders is not None else make_decoders(layout, width, rank)
-
-    def forward(self, alpha: torch.Tensor, layers: list[LowRankLayer], step: torch.Tensor) -> None:
-        codes = []
-        for i, layer in enumerate(layers):
-            probe = layer.probe(self.probe_out[i], self.probe_in[i]).flatten(1)
-            bias_probe = layer.bias @ self.probe_out[i]
-            codes.append(F.silu(self.encode[i](torch.cat([probe, bias_probe], dim=-1))))
-        hidden = [F.silu(self.start(alpha))]
-        for i, fwd in enumerate(self.forward_steps):
-            hidden.append(F.silu(fwd(torch.cat([hidden[-1], codes[i]], dim=-1))))
-        grad = self.output_grad(alpha)
-        for i in reversed(range(len(self.layers))):
-            grad = F.silu(self.backward_steps[i](torch.cat([grad, hidden[i], codes[i]], dim=-1)))
-            s = self.layers[i]
-            a, b, d_bias = _split_factors(self.decode[i](grad), s.out_dim, s.in_dim, self.rank)
-            layers[i].add_normalised(a, b, step.expand(alpha.shape[0]))
-            layers[i].bias = layers[i].bias + step * _norm_vector(d_bias)
+def _linear_init(*shape: int, fan_in: int) -> nn.Parameter:
+    """nn.Linear's default initialisation, U(-1/sqrt(fan_in), 1/sqrt(fan_in)), for a stacked weight or bias."""
+    bound = 1.0 / math.sqrt(fan_in)
+    return nn.Parameter(torch.empty(*shape).uniform_(-bound, bound))
 
 
 class HyPoGen(nn.Module):
-    """Conditioning (B, cond_dim) -> target-MLP weights (factorised) through ``blocks`` refinement steps."""
+    """Conditioning alpha (B, cond_dim) -> target-MLP weights through ``blocks`` refinement steps.
+
+    Parameters (K blocks, L layers, w = width, p = probe rank, c = cond_dim; weights in ``x @ W`` orientation):
+    ``probe_out[l]`` (K, out_l, p), ``probe_in[l]`` (K, in_l, p); ``encode_weight`` (K, L, p*p + p, w) and
+    ``encode_bias`` (K, L, w) map a probe to the layer's code e_l; ``alpha_weight`` (c, K, 2, w) and
+    ``alpha_bias`` (K, 2, w) give each block's pseudo-forward start and output gradient; ``forward_weight``
+    (K, L, 2w, w) on [h, e_l] and ``backward_weight`` (K, L, 3w, w) on [g, h_l, e_l], with biases (K, L, w);
+    ``decode[l]`` the shared decoder; ``steps`` (K,) the step sizes eta_k. The last layer's pseudo-forward step
+    feeds nothing (the backward pass starts from the output gradient) and is never computed.
+    """
 
     def __init__(self, layout: ThetaLayout, cond_dim: int, *, blocks: int = 8, width: int = 64, rank: int = 4,
-                 probe_rank: int = 4, step_init: float = 1e-2, share_decoders: bool = True):
+                 probe_rank: int = 4, step_init: float = 1e-2):
         super().__init__()
         self.layout = layout
+        self.rank, self.probe_rank, self.width, self.n_blocks = rank, probe_rank, width, blocks
+        specs, k, w, p = layout.layers, blocks, width, probe_rank
+        n = len(specs)
         self.template = Template(layout)
+        self.probe_out = nn.ParameterList([nn.Parameter(torch.randn(k, s.out_dim, p) / math.sqrt(s.out_dim))
+                                           for s in specs])
+        self.probe_in = nn.ParameterList([nn.Parameter(torch.randn(k, s.in_dim, p) / math.sqrt(s.in_dim))
+                                          for s in specs])
+        self.encode_weight = _linear_init(k, n, p * p + p, w, fan_in=p * p + p)
+        self.encode_bias = _linear_init(k, n, w, fan_in=p * p + p)
+        self.alpha_weight = _linear_init(cond_dim, k, 2, w, fan_in=cond_dim)
+        self.alpha_bias = _linear_init(k, 2, w, fan_in=cond_dim)
+        self.forward_weight = _linear_init(k, n, 2 * w, w, fan_in=2 * w)
+        self.forward_bias = _linear_init(k, n, w, fan_in=2 * w)
+        self.backward_weight = _linear_init(k, n, 3 * w, w, fan_in=3 * w)
+        self.backward_bias = _linear_init(k, n, w, fan_in=3 * w)
         # The decoders hold most of the parameters; sharing them across blocks keeps the hypernetwork small enough
         # for the per-step budget while every block keeps its own probes, pseudo-passes and step size.
-        shared = make_decoders(layout, width, rank) if share_decoders else None
-        self.blocks = nn.ModuleList([RefineBlock(layout, cond_dim, width, rank, probe_rank, shared)
-                                     for _ in range(blocks)])
-        self.steps = nn.Parameter(torch.full((blocks,), step_init))
+        self.decode = nn.ModuleList([nn.Linear(w, rank * (s.out_dim + s.in_dim) + s.out_dim) for s in specs])
+        self.steps = nn.Parameter(torch.full((k,), step_init))
+        self.out_max, self.in_max = max(s.out_dim for s in specs), max(s.in_dim for s in specs)
+        self.register_buffer("weight_count", torch.tensor([[float(s.out_dim * s.in_dim)] for s in specs]),
+                             persistent=False)                                           # (L, 1)
+        self.register_buffer("bias_count", torch.tensor([[[float(s.out_dim)]] for s in specs]), persistent=False)
+        mask = torch.zeros(n, 1, self.out_max)
+        for i, s in enumerate(specs):
+            mask[i, :, : s.out_dim] = 1.0
+        self.register_buffer("out_mask", mask, persistent=False)                         # (L, 1, O)
+        # the r(r+1)/2 entries (i <= j) of a symmetric r x r Gram matrix; off-diagonal ones count twice
+        self.gram_pairs = torch.triu_indices(rank, rank).unbind(0)
+        self.register_buffer("gram_pair_weight", 2.0 - (self.gram_pairs[0] == self.gram_pairs[1]).float(),
+                             persistent=False)
 
-    def forward(self, cond: torch.Tensor) -> LowRankTheta:
-        layers = self.template.start(cond.shape[0])
-        for k, block in enumerate(self.blocks):
-            block(cond, layers, self.steps[k])
-        return LowRankTheta(self.layout, layers)
+    def precompute(self) -> dict[str, torch.Tensor]:
+        """What every block reads, from the parameters: the probes and decoders padded to O = max out and
+        I = max in and stacked over the L layers, and the read-outs of an update code (see the module docstring)."""
+        specs, r, o_max, i_max = self.layout.layers, self.rank, self.out_max, self.in_max
+        u = torch.stack([_pad(t.permute(1, 0, 2).flatten(1), o_max, -2) for t in self.probe_out])  # (L, O, Kp)
+        v = torch.stack([_pad(t.permute(1, 0, 2).flatten(1), i_max, -2) for t in self.probe_in])   # (L, I, Kp)
+        w0 = torch.stack([_pad(_pad(t, i_max, -1), o_max, -2) for t in self.template.weights])    # (L, O, I)
+        u_k, v_k = u.unflatten(-1, (self.n_blocks, -1)), v.unflatten(-1, (self.n_blocks, -1))
+        decoders = []
+        for dec, s in zip(self.decode, specs, strict=True):
+            parts = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1).split([s.out_dim * r, s.in_dim * r, s.out_dim])
+            decoders.append(torch.cat([_pad(t, size, -2) for t, size in
+                                       zip(parts, (o_max * r, i_max * r, o_max), strict=True)]).T)
+        decoder = torch.stack(decoders)                                                   # (L, w + 1, D)
+        dec_a = decoder[..., : o_max * r].unflatten(-1, (o_max, r))                      # (L, w + 1, O, r)
+        dec_b = decoder[..., o_max * r: (o_max + i_max) * r].unflatten(-1, (i_max, r))   # (L, w + 1, I, r)
+        dec_bias = decoder[..., (o_max + i_max) * r:]                                    # (L, w + 1, O)
+        rows, cols = self.gram_pairs
+
+        def gram(dec: torch.Tensor) -> torch.Tensor:  # [g, 1] -> A^T A as a quadratic form: (L, w+1, pairs*(w+1))
+            full = torch.einsum("lvor,luos->lvrsu", dec, dec)
+            return full[:, :, rows, cols].flatten(-2)
+
+        # 1/(out*in) and the off-diagonal pairs' factor 2 are folded in, so the mean and the mean square of
+        # A B^T are plain dot products of the read-outs
+        per_entry = 1.0 / self.weight_count.unsqueeze(-1)                                 # (L, 1, 1)
+        pair_weight = self.gram_pair_weight.repeat_interleave(self.width + 1)
+        readout = torch.cat([
+            (dec_bias - dec_bias.sum(-1, keepdim=True) / self.bias_count) * self.out_mask,  # centred bias update
+            dec_a.sum(2) * per_entry, dec_b.sum(2),                                       # 1^T A / n, 1^T B
+            gram(dec_a) * pair_weight * per_entry, gram(dec_b),                           # (L, w+1, pairs*(w+1)) each
+            torch.einsum("lvor,loj->lvjr", dec_a, u).flatten(-2),                         # U_j^T A, every block j
+            torch.einsum("lvir,lij->lvjr", dec_b, v).flatten(-2)], -1)                    # V_j^T B
+        w, fw, bw = self.width, self.forward_weight, self.backward_weight
+        return {
+            "u": u_k.permute(2, 0, 1, 3), "readout": readout,                                # u (K, L, O, p)
+            "bias0": torch.stack([_pad(t, o_max, -1) for t in self.template.biases]).unsqueeze(1),  # (L, 1, O)
+            "probe0": torch.einsum("lokp,loi,likq->lkpq", u_k, w0, v_k).flatten(-2).unsqueeze(1),  # (L, 1, K, pp)
+            "probe_sums": torch.einsum("lkp,lkq->lkpq", u_k.sum(1), v_k.sum(1)).flatten(-2).unsqueeze(1),
+            # the code's share of the forward and backward steps, with their biases: (K, L, w, 2w), (K, L, 1, 2w)
+            "code_w": torch.cat([fw[:, :, w:], bw[:, :, 2 * w:]], -1),
+            "code_b": torch.cat([self.forward_bias, self.backward_bias], -1).unsqueeze(2),
+        }
+
+    def forward(self, cond: torch.Tensor, precomputed: dict[str, torch.Tensor] | None = None) -> CodedTheta:
+        """theta for ``cond`` (B, cond_dim). ``precomputed``: :meth:`precompute`'s result for these parameters,
+        to reuse it (an exported graph holds it as constants); by default it is computed here."""
+        s = self.precompute() if precomputed is None else precomputed
+        batch, n_layers, k_blocks = cond.shape[0], len(self.layout.layers), self.n_blocks
+        w, r, p, o_max = self.width, self.rank, self.probe_rank, self.out_max
+        pairs = len(self.gram_pairs[0])
+        alpha = (cond @ self.alpha_weight.flatten(1) + self.alpha_bias.flatten()).view(batch, k_blocks, 2, w)
+        h_start, out_grad = F.silu(alpha[:, :, 0]), alpha[:, :, 1]                        # (B, K, w) each
+        fwd_h, bwd_g = self.forward_weight[:, :, :w], self.backward_weight[:, :, :w]     # (K, L, w, w)
+        bwd_h = self.backward_weight[:, :, w:2 * w]
+        bias = s["bias0"].expand(n_layers, batch, o_max)                                  # (L, B, O)
+        probes = s["probe0"]                                     # U_j^T W V_j for every block j: (L, B|1, K, pp)
+        ones = torch.ones(n_layers, batch, 1, dtype=cond.dtype)
+        codes, coefs, shifts = [], [], []
+        for k in range(k_blocks):
+            probe = torch.cat([probes[:, :, k].expand(n_layers, batch, p * p), bias @ s["u"][k]], -1)
+            e = F.silu(probe @ self.encode_weight[k] + self.encode_bias[k].unsqueeze(1))  # (L, B, w)
+            code_fwd, code_bwd = (e @ s["code_w"][k] + s["code_b"][k]).split(w, -1)      # (L, B, w) each
+            hidden = [h_start[:, k]]
+            for l in range(n_layers - 1):
+                hidden.append(F.silu(hidden[-1] @ fwd_h[k, l] + code_fwd[l]))
+            grads, grad = [None] * n_layers, out_grad[:, k]
+            for l in reversed(range(n_layers)):
+                grad = grads[l] = F.silu(grad @ bwd_g[k, l] + hidden[l] @ bwd_h[k, l] + code_bwd[l])
+            code = torch.cat([torch.stack(grads), ones], -1)                               # (L, B, w + 1)
+            d_bias, sum_a, sum_b, quad, ua, vb = (code @ s["readout"]).split(
+                [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)
+            # step * LayerNorm(A B^T) over each layer's out*in entries: the mean from the factor sums, the mean
+            # square |A B^T|^2 / n = sum_ij (A^T A)_ij (B^T B)_ij / n from the Gram matrices
+            grams = (quad.view(n_layers, batch, 2 * pairs, w + 1) * code.unsqueeze(-2)).sum(-1)  # (L, B, 2 pairs)
+            mean = (sum_a * sum_b).sum(-1)                                                 # (L, B)
+            var = ((grams[..., :pairs] * grams[..., pairs:]).sum(-1) - mean * mean).clamp_min(0.0)
+            coef = self.steps[k] / torch.sqrt(var + EPS)
+            spread = torch.sqrt(d_bias.square().sum(-1, keepdim=True) / self.bias_count + EPS)
+            bias = bias + d_bias * (self.steps[k] / spread)
+            codes.append(code)
+            coefs.append(coef)
+            shifts.append(coef * mean)
+            if k + 1 < k_blocks:  # what this update adds to every later block's probes U_j^T W V_j
+                pq = ua.view(n_layers, batch, k_blocks, p, r) @ vb.view(n_layers, batch, k_blocks, p, r).transpose(-1, -2)
+                probes = probes + (coef.view(n_layers, batch, 1, 1) * pq.view(n_layers, batch, k_blocks, p * p)
+                                   - shifts[-1].view(n_layers, batch, 1, 1) * s["probe_sums"])
+        return self._theta(codes, coefs, shifts, bias)
+
+    def _theta(self, codes: list[torch.Tensor], coefs: list[torch.Tensor], shifts: list[torch.Tensor],
+               bias: torch.Tensor) -> CodedTheta:
+        """theta as the K blocks' codes, layer by layer, with each layer's own (unpadded) decoder."""
+        code, coef, shift = torch.stack(codes, 2), torch.stack(coefs, -1), torch.stack(shifts).sum(0)
+        layers, r = [], self.rank
+        for l, (dec, spec) in enumerate(zip(self.decode, self.layout.layers, strict=True)):
+            weight = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1)                  # (D_l, w + 1)
+            dec_a, dec_b = weight[: spec.out_dim * r], weight[spec.out_dim * r: (spec.out_dim + spec.in_dim) * r]
+            layers.append(CodedLayer(self.template.weights[l], bias[l, :, : spec.out_dim], code[l], coef[l], shift[l],
+                                     dec_a.view(spec.out_dim, r, -1), dec_b.view(spec.in_dim, r, -1)))
+        return CodedTheta(self.layout, layers)
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        _stack_per_block_parameters(state_dict, prefix)
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+
+_OLD_BLOCK_KEY = re.compile(r"blocks\.(\d+)\.(.+)")
+
+
+def _stack_per_block_parameters(state: dict, prefix: str) -> None:
+    """Rewrite, in place, a state dict saved when each block was its own module (``blocks.<k>.encode.<l>.weight``
+    ...) into the stacked parameters; a stacked state dict is left as it is."""
+    old: dict[int, dict[str, torch.Tensor]] = {}
+    for key in [k for k in state if k.startswith(prefix + "blocks.")]:
+        match = _OLD_BLOCK_KEY.fullmatch(key[len(prefix):])
+        old.setdefault(int(match.group(1)), {})[match.group(2)] = state.pop(key)
+    if not old:
+        return
+    blocks = [old[k] for k in sorted(old)]
+    n_layers = len([k for k in blocks[0] if k.startswith("probe_out.")])
+
+    def stacked(name: str, transpose: bool) -> torch.Tensor:  # (K, L, ...)
+        return torch.stack([torch.stack([b[name.format(l)].T if transpose else b[name.format(l)]
+                                         for l in range(n_layers)]) for b in blocks])
+
+    for l in range(n_layers):
+        state[f"{prefix}probe_out.{l}"] = torch.stack([b[f"probe_out.{l}"] for b in blocks])
+        state[f"{prefix}probe_in.{l}"] = torch.stack([b[f"probe_in.{l}"] for b in blocks])
+        for part in ("weight", "bias"):
+            state[f"{prefix}decode.{l}.{part}"] = blocks[0][f"decode.{l}.{part}"]
+    for new, old_name in (("encode", "encode"), ("forward", "forward_steps"), ("backward", "backward_steps")):
+        state[f"{prefix}{new}_weight"] = stacked(old_name + ".{}.weight", transpose=True)
+        state[f"{prefix}{new}_bias"] = stacked(old_name + ".{}.bias", transpose=False)
+    state[f"{prefix}alpha_weight"] = torch.stack([torch.stack([b["start.weight"].T, b["output_grad.weight"].T], 1)
+                                                  for b in blocks], 1)                   # (c, K, 2, w)
+    state[f"{prefix}alpha_bias"] = torch.stack([torch.stack([b["start.bias"], b["output_grad.bias"]])
+                                                for b in blocks])                         # (K, 2, w)
 
 
 class HyperZeroHeads(nn.Module):

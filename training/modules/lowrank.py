@@ -3,7 +3,8 @@
 A hypernetwork whose updates are low rank never needs the dense (B, out, in) weights while training: the MLP's
 matrix-vector products, the normalisation of each update over the whole tensor and the weight probes all follow
 from the factors in O(rank * (out + in)) per sample. ``dense()`` gives the exact same weights for export and for
-checking against the plain functional MLP.
+checking against the plain functional MLP. :class:`LowRankTheta` keeps one tensor set per layer (HyperZero);
+:class:`StackedTheta` keeps the layers zero-padded to a common size and stacked (HyPoGen).
 """
 
 from __future__ import annotations
@@ -41,15 +42,6 @@ class LowRankLayer:
             self.coef = torch.cat([self.coef, coef_r], -1)
             self.shift = self.shift + coef * mean
 
-    def add_normalised(self, a: torch.Tensor, b: torch.Tensor, step: torch.Tensor) -> None:
-        """Add ``step * LayerNorm(a b^T)`` (normalised over the whole (out, in) tensor, per sample)."""
-        n = a.shape[1] * b.shape[1]
-        total = (a.sum(1) * b.sum(1)).sum(-1)                                # sum of all entries of a b^T
-        sq = ((a.transpose(1, 2) @ a) * (b.transpose(1, 2) @ b)).sum((1, 2))  # squared Frobenius norm
-        mean = total / n
-        var = (sq / n - mean ** 2).clamp_min(0.0)
-        self.add(a, b, step / torch.sqrt(var + EPS), mean)
-
     def matvec(self, x: torch.Tensor) -> torch.Tensor:
         """W x + bias for x (B, in) -> (B, out)."""
         out = x @ self.w0.T + self.bias
@@ -57,16 +49,6 @@ class LowRankLayer:
             inner = (x.unsqueeze(1) @ self.b).squeeze(1) * self.coef             # (B, R)
             out = out + (self.a @ inner.unsqueeze(-1)).squeeze(-1) - (self.shift * x.sum(-1)).unsqueeze(-1)
         return out
-
-    def probe(self, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        """U^T W V for probes u (out, r), v (in, r) -> (B, r, r)."""
-        res = (u.T @ self.w0 @ v).unsqueeze(0)
-        if self.a is not None:
-            ua = u.T @ self.a                                                     # (B, r, R)
-            bv = self.b.transpose(1, 2) @ v                                       # (B, R, r)
-            res = res + (ua * self.coef.unsqueeze(1)) @ bv
-            res = res - self.shift.view(-1, 1, 1) * torch.outer(u.sum(0), v.sum(0))
-        return res.expand(self.bias.shape[0], -1, -1)
 
     def dense(self) -> torch.Tensor:
         """The weights (B, out, in)."""
@@ -99,3 +81,53 @@ class LowRankTheta:
             w = layer.dense()
             parts += [w.reshape(w.shape[0], -1), layer.bias]
         return torch.cat(parts, dim=-1)
+
+
+@dataclass
+class CodedLayer:
+    """One layer whose K updates are kept as the codes fed to a shared linear decoder (HyPoGen):
+    W = w0 + sum_k coef_k (A_k B_k^T - mean_k), A_k = reshape(dec_a @ [g_k, 1]) (out, r), B_k likewise (in, r).
+
+    w0 (out, in); bias (B, out); codes (B, K, w+1), each code g_k with a 1 appended for the decoder's bias;
+    coef (B, K); shift (B,) = sum_k coef_k mean_k; dec_a (out, r, w+1), dec_b (in, r, w+1).
+    Since A_k and B_k are linear in g_k, W x needs two products with the decoder per layer, not K factor pairs:
+    B_k^T x = (x . dec_b) g_k, and sum_k A_k c_k = dec_a . sum_k c_k g_k.
+    """
+
+    w0: torch.Tensor
+    bias: torch.Tensor
+    codes: torch.Tensor
+    coef: torch.Tensor
+    shift: torch.Tensor
+    dec_a: torch.Tensor
+    dec_b: torch.Tensor
+
+    def matvec(self, x: torch.Tensor) -> torch.Tensor:
+        """W x + bias for x (B, in) -> (B, out)."""
+        rank, width = self.dec_b.shape[1:]
+        xb = (x @ self.dec_b.flatten(1)).view(-1, rank, width)                  # (B, r, w+1)
+        inner = (self.codes @ xb.transpose(1, 2)) * self.coef.unsqueeze(-1)      # (B, K, r): c_k B_k^T x
+        mixed = inner.transpose(1, 2) @ self.codes                               # (B, r, w+1)
+        return (x @ self.w0.T + self.bias + mixed.flatten(1) @ self.dec_a.flatten(1).T
+                - (self.shift * x.sum(-1)).unsqueeze(-1))
+
+    def dense(self) -> torch.Tensor:
+        """The weights (B, out, in)."""
+        batch, blocks = self.codes.shape[:2]
+        (out_dim, rank, width), in_dim = self.dec_a.shape, self.dec_b.shape[0]
+        a = (self.codes @ self.dec_a.flatten(0, 1).T).view(batch, blocks, out_dim, rank)   # A_k, (B, K, out, r)
+        a = (a * self.coef.view(batch, blocks, 1, 1)).transpose(1, 2).reshape(batch, out_dim, blocks * rank)
+        b = (self.codes @ self.dec_b.flatten(0, 1).T).view(batch, blocks, in_dim, rank)
+        b = b.transpose(2, 3).reshape(batch, blocks * rank, in_dim)                        # B_k^T stacked
+        return self.w0 + a @ b - self.shift.view(-1, 1, 1)
+
+
+@dataclass
+class CodedTheta:
+    """All layers of the target MLP for a batch as :class:`CodedLayer` s."""
+
+    layout: ThetaLayout
+    layers: list[CodedLayer]
+
+    forward = LowRankTheta.forward
+    dense = LowRankTheta.dense
