@@ -1,9 +1,11 @@
 """Training throughput per variant on this machine: samples/s of each stage's optimiser step (median, p99).
 
-    python bench/bench_train.py [--steps 30] [--batch 256] [--threads 2]
+    python bench/bench_train.py [--steps 30] [--batch 256] [--threads 2] [--compile]
 
 Stage (a) encodes images (64x64, three per sample), stage (b) runs on cached latents. Default model sizes from
-config/train/default.yaml. The GCBC baseline in the same run is the reference for the ratios.
+config/train/default.yaml. The GCBC baseline in the same run is the reference for the ratios (budget: the
+hypernetwork variants' policy-stage step at most 4x GCBC's). ``--compile`` also times the HyPoGen variants with their
+refinement block compiled (``optim.compile_hypernet``); the compile itself is reported, not timed in the step.
 """
 
 from __future__ import annotations
@@ -54,28 +56,38 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=30)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--compile", action="store_true", help="also time full and goal with the block compiled")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     cfg = load_train_config()
     rows = {}
-    for stage in ("policy", "pretrain"):
-        for variant in (VARIANTS if stage == "policy" else ("full",)):
-            model_cfg = ModelConfig.from_dict({**cfg.model.to_dict(), "variant": variant})
-            policy = GoalPolicy(model_cfg, proprio_dim=PROPRIO, action_dim=ACTION, chunk=cfg.data.chunk,
-                                privileged_dim=PRIVILEGED)
-            objective = Objective(policy, cfg.losses, (torch.zeros(PRIVILEGED), torch.ones(PRIVILEGED)),
-                                  cfg.augment_pad_px)
-            data = batch(stage, args.batch, cfg)
-            if stage == "pretrain":
-                data.pop("image_prev")
-            t = time_steps(objective, stage, data, args.steps)
-            rows[(stage, variant)] = t
-            print(f"{stage:8s} {variant:9s} params {count_parameters(policy) / 1e6:5.2f} M  step median "
-                  f"{np.median(t) * 1e3:7.1f} ms  p99 {np.percentile(t, 99) * 1e3:7.1f} ms  "
-                  f"{args.batch / np.median(t):8.0f} samples/s", flush=True)
+    runs = [("policy", v, False) for v in VARIANTS] + [("pretrain", "full", False)]
+    if args.compile:
+        runs += [("policy", v, True) for v in ("full", "goal")]
+    for stage, variant, compiled in runs:
+        model_cfg = ModelConfig.from_dict({**cfg.model.to_dict(), "variant": variant})
+        policy = GoalPolicy(model_cfg, proprio_dim=PROPRIO, action_dim=ACTION, chunk=cfg.data.chunk,
+                            privileged_dim=PRIVILEGED)
+        name = variant + "+compile" if compiled else variant
+        if compiled:
+            policy.hyper.compile_blocks()
+        objective = Objective(policy, cfg.losses, (torch.zeros(PRIVILEGED), torch.ones(PRIVILEGED)),
+                              cfg.augment_pad_px)
+        data = batch(stage, args.batch, cfg)
+        if stage == "pretrain":
+            data.pop("image_prev")
+        started = time.perf_counter()
+        t = time_steps(objective, stage, data, args.steps)
+        rows[(stage, name)] = t
+        if compiled:
+            print(f"(compile and warm-up of {name}: {time.perf_counter() - started - t.sum():.0f} s)")
+        print(f"{stage:8s} {name:15s} params {count_parameters(policy) / 1e6:5.2f} M  step median "
+              f"{np.median(t) * 1e3:7.1f} ms  p99 {np.percentile(t, 99) * 1e3:7.1f} ms  "
+              f"{args.batch / np.median(t):8.0f} samples/s", flush=True)
     ref = np.median(rows[("policy", "gcbc")])
-    for variant in VARIANTS:
-        print(f"policy stage, {variant} vs gcbc: {np.median(rows[('policy', variant)]) / ref:.2f}x the step time")
+    for stage, name in rows:
+        if stage == "policy":
+            print(f"policy stage, {name} vs gcbc: {np.median(rows[(stage, name)]) / ref:.2f}x the step time")
 
 
 if __name__ == "__main__":

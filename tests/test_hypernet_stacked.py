@@ -1,6 +1,7 @@
 """The stacked HyPoGen computes what the plain layer-by-layer HyPoGen computed: same theta, same gradients, and
 checkpoints saved block by block (before the stacking) load and give the actions they gave then."""
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -77,3 +78,16 @@ def test_the_precomputed_readouts_give_the_same_theta_as_computing_them_inline()
     cond = torch.randn(3, 12)
     with torch.no_grad():
         torch.testing.assert_close(hyper(cond, hyper.precompute()).dense(), hyper(cond).dense())
+
+
+@pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None,
+                    reason="torch.compile on the CPU needs a C++ compiler")
+def test_compiled_blocks_compute_the_same_theta():
+    hyper = perturbed(HyPoGen(ThetaLayout((10, 9, 8, 7)), 12, blocks=2, width=8, rank=2), 4)
+    cond = torch.randn(3, 12, requires_grad=True)
+    eager = hyper(cond).dense()
+    hyper.compile_blocks()
+    compiled = hyper(cond).dense()
+    torch.testing.assert_close(compiled, eager, atol=1e-5, rtol=1e-5)
+    compiled.sum().backward()  # the compiled block trains too
+    assert hyper.encode_weight.grad.abs().sum() > 0

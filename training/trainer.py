@@ -24,6 +24,7 @@ from hypergoal.training.checkpoint import load_checkpoint, save_checkpoint
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split
 from hypergoal.training.models.policy import GoalPolicy
+from hypergoal.training.modules.hypernet import HyPoGen
 from hypergoal.training.objective import STAGES, Objective
 
 LATENT_BATCH = 512
@@ -64,6 +65,8 @@ class Trainer:
         self.dims = {"proprio_dim": self.store.proprio_dim, "action_dim": self.store.action_dim,
                      "privileged_dim": self.store.privileged_dim, "image_size_px": cfg.data.image_size_px}
         self.policy = build_policy(cfg, self.dims)
+        if cfg.optim.compile_hypernet and isinstance(getattr(self.policy, "hyper", None), HyPoGen):
+            self.policy.hyper.compile_blocks()
         self.privileged_stats = None
         if self.store.privileged is not None:
             train = self.store.privileged[self.store.split_frames("train")]

@@ -114,6 +114,12 @@ class HyPoGen(nn.Module):
         self.gram_pairs = torch.triu_indices(rank, rank).unbind(0)
         self.register_buffer("gram_pair_weight", 2.0 - (self.gram_pairs[0] == self.gram_pairs[1]).float(),
                              persistent=False)
+        self._refine = _refine
+
+    def compile_blocks(self) -> None:
+        """Run the refinement block through ``torch.compile`` from now on (same function; compiled on first use,
+        once for all blocks, since they share shapes)."""
+        self._refine = torch.compile(_refine, dynamic=False)
 
     def precompute(self) -> dict[str, torch.Tensor]:
         """What every block reads, from the parameters: the probes and decoders padded to O = max out and
@@ -175,33 +181,15 @@ class HyPoGen(nn.Module):
         ones = torch.ones(n_layers, batch, 1, dtype=cond.dtype)
         codes, coefs, shifts = [], [], []
         for k in range(k_blocks):
-            probe = torch.cat([probes[:, :, k].expand(n_layers, batch, p * p), bias @ s["u"][k]], -1)
-            e = F.silu(probe @ self.encode_weight[k] + self.encode_bias[k].unsqueeze(1))  # (L, B, w)
-            code_fwd, code_bwd = (e @ s["code_w"][k] + s["code_b"][k]).split(w, -1)      # (L, B, w) each
-            hidden = [h_start[:, k]]
-            for l in range(n_layers - 1):
-                hidden.append(F.silu(hidden[-1] @ fwd_h[k, l] + code_fwd[l]))
-            grads, grad = [None] * n_layers, out_grad[:, k]
-            for l in reversed(range(n_layers)):
-                grad = grads[l] = F.silu(grad @ bwd_g[k, l] + hidden[l] @ bwd_h[k, l] + code_bwd[l])
-            code = torch.cat([torch.stack(grads), ones], -1)                               # (L, B, w + 1)
-            d_bias, sum_a, sum_b, quad, ua, vb = (code @ s["readout"]).split(
-                [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)
-            # step * LayerNorm(A B^T) over each layer's out*in entries: the mean from the factor sums, the mean
-            # square |A B^T|^2 / n = sum_ij (A^T A)_ij (B^T B)_ij / n from the Gram matrices
-            grams = (quad.view(n_layers, batch, 2 * pairs, w + 1) * code.unsqueeze(-2)).sum(-1)  # (L, B, 2 pairs)
-            mean = (sum_a * sum_b).sum(-1)                                                 # (L, B)
-            var = ((grams[..., :pairs] * grams[..., pairs:]).sum(-1) - mean * mean).clamp_min(0.0)
-            coef = self.steps[k] / torch.sqrt(var + EPS)
-            spread = torch.sqrt(d_bias.square().sum(-1, keepdim=True) / self.bias_count + EPS)
-            bias = bias + d_bias * (self.steps[k] / spread)
+            code, coef, shift, bias, probe_update = self._refine(
+                probes[:, :, k], bias, h_start[:, k], out_grad[:, k], s["u"][k], self.encode_weight[k],
+                self.encode_bias[k], s["code_w"][k], s["code_b"][k], fwd_h[k], bwd_g[k], bwd_h[k], self.steps[k],
+                s["readout"], s["probe_sums"], ones, self.bias_count, sizes=(k_blocks, p, r, pairs))
             codes.append(code)
             coefs.append(coef)
-            shifts.append(coef * mean)
-            if k + 1 < k_blocks:  # what this update adds to every later block's probes U_j^T W V_j
-                pq = ua.view(n_layers, batch, k_blocks, p, r) @ vb.view(n_layers, batch, k_blocks, p, r).transpose(-1, -2)
-                probes = probes + (coef.view(n_layers, batch, 1, 1) * pq.view(n_layers, batch, k_blocks, p * p)
-                                   - shifts[-1].view(n_layers, batch, 1, 1) * s["probe_sums"])
+            shifts.append(shift)
+            if k + 1 < k_blocks:
+                probes = probes + probe_update
         return self._theta(codes, coefs, shifts, bias)
 
     def _theta(self, codes: list[torch.Tensor], coefs: list[torch.Tensor], shifts: list[torch.Tensor],
@@ -219,6 +207,45 @@ class HyPoGen(nn.Module):
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
         _stack_per_block_parameters(state_dict, prefix)
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
+
+def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, fwd_h, bwd_g, bwd_h, step,
+            readout, probe_sums, ones, bias_count, *, sizes: tuple[int, int, int, int]):
+    """One refinement block for all L layers at once (shapes in :meth:`HyPoGen.forward`).
+
+    probe (L, B|1, pp) U^T W V of the current weights and bias (L, B, O) -> the update code (L, B, w + 1), its
+    scale coef and shift coef * mean (L, B), the new bias, and what the update adds to every block's probes
+    (L, B, K, pp).
+    """
+    k_blocks, p, r, pairs = sizes
+    n_layers, batch, o_max = bias.shape
+    w = h_start.shape[-1]
+    probe = torch.cat([probe.expand(n_layers, batch, p * p), bias @ u], -1)
+    e = F.silu(probe @ encode_w + encode_b.unsqueeze(1))                                   # (L, B, w)
+    code_fwd, code_bwd = (e @ code_w + code_b).split(w, -1)                                # (L, B, w) each
+    hidden = [h_start]
+    for l in range(n_layers - 1):
+        hidden.append(F.silu(hidden[-1] @ fwd_h[l] + code_fwd[l]))
+    grads, grad = [None] * n_layers, out_grad
+    for l in reversed(range(n_layers)):
+        grad = grads[l] = F.silu(grad @ bwd_g[l] + hidden[l] @ bwd_h[l] + code_bwd[l])
+    code = torch.cat([torch.stack(grads), ones], -1)                                       # (L, B, w + 1)
+    d_bias, sum_a, sum_b, quad, ua, vb = (code @ readout).split(
+        [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)
+    # step * LayerNorm(A B^T) over each layer's out*in entries: the mean from the factor sums, the mean square
+    # |A B^T|^2 / n = sum_ij (A^T A)_ij (B^T B)_ij / n from the Gram matrices
+    grams = (quad.view(n_layers, batch, 2 * pairs, w + 1) * code.unsqueeze(-2)).sum(-1)   # (L, B, 2 pairs)
+    mean = (sum_a * sum_b).sum(-1)                                                         # (L, B)
+    var = ((grams[..., :pairs] * grams[..., pairs:]).sum(-1) - mean * mean).clamp_min(0.0)
+    coef = step / torch.sqrt(var + EPS)
+    spread = torch.sqrt(d_bias.square().sum(-1, keepdim=True) / bias_count + EPS)
+    bias = bias + d_bias * (step / spread)
+    shift = coef * mean
+    # (U_j^T A)(B^T V_j) for every block j, as broadcasts (a batched matmul of 4 x 4 matrices is slower)
+    pq = (ua.view(n_layers, batch, k_blocks, p, 1, r) * vb.view(n_layers, batch, k_blocks, 1, p, r)).sum(-1)
+    probe_update = (coef.view(n_layers, batch, 1, 1) * pq.view(n_layers, batch, k_blocks, p * p)
+                    - shift.view(n_layers, batch, 1, 1) * probe_sums)
+    return code, coef, shift, bias, probe_update
 
 
 _OLD_BLOCK_KEY = re.compile(r"blocks\.(\d+)\.(.+)")

@@ -112,14 +112,18 @@ class CodedLayer:
                 - (self.shift * x.sum(-1)).unsqueeze(-1))
 
     def dense(self) -> torch.Tensor:
-        """The weights (B, out, in)."""
+        """The weights (B, out, in), as one product of two (B, K*r + 1, .) factors: the K updates' A_k c_k and
+        B_k, with the shift as one more rank-one term (-shift) 1^T."""
         batch, blocks = self.codes.shape[:2]
         (out_dim, rank, width), in_dim = self.dec_a.shape, self.dec_b.shape[0]
-        a = (self.codes @ self.dec_a.flatten(0, 1).T).view(batch, blocks, out_dim, rank)   # A_k, (B, K, out, r)
-        a = (a * self.coef.view(batch, blocks, 1, 1)).transpose(1, 2).reshape(batch, out_dim, blocks * rank)
-        b = (self.codes @ self.dec_b.flatten(0, 1).T).view(batch, blocks, in_dim, rank)
-        b = b.transpose(2, 3).reshape(batch, blocks * rank, in_dim)                        # B_k^T stacked
-        return self.w0 + a @ b - self.shift.view(-1, 1, 1)
+        # decoder rows ordered (r, out) and (r, in), so each product lands in the stacked layout without a transpose
+        a_t = (self.codes @ self.dec_a.permute(1, 0, 2).reshape(rank * out_dim, width).T)  # (B, K, r*out)
+        a_t = (a_t * self.coef.unsqueeze(-1)).view(batch, blocks * rank, out_dim)            # rows: (A_k c_k)^T
+        b_t = (self.codes @ self.dec_b.permute(1, 0, 2).reshape(rank * in_dim, width).T).view(
+            batch, blocks * rank, in_dim)                                                    # rows: B_k^T
+        a_t = torch.cat([a_t, -self.shift.view(batch, 1, 1).expand(batch, 1, out_dim)], 1)
+        b_t = torch.cat([b_t, torch.ones_like(b_t[:, :1])], 1)
+        return self.w0 + a_t.transpose(1, 2) @ b_t
 
 
 @dataclass
