@@ -25,13 +25,17 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file); "...sharp"
 # the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x);
 # "...eps" the same bundle exported again with the goal threshold chosen in closed loop (bench/epsilon_closed_loop.py);
-# "...s1" the same recipe with training seed 1 (the others: seed 0), "...18" with 18 instead of 12 policy epochs.
-ORDER = ["fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
+# "...s1" the same recipe with training seed 1 (the others: seed 0), "...18" with 18 instead of 12 policy epochs;
+# "...aug" the camera-augmented recipe (config/train/task_chunk8_sharp_aug.yaml), one encoder for the three variants.
+ORDER = ["goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
          "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
-NAMES = {"fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
+NAMES = {"goalaug": "**Hyper-GoalNet G, camera-augmented recipe** (task_chunk8_sharp_aug.yaml)",
+         "fullaug": "**Hyper-GoalNet (full), camera-augmented recipe**",
+         "gcbcaug": "**GCBC, camera-augmented recipe**",
+         "fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
          "fullsharps1": "**Hyper-GoalNet (full), cube-locating encoder, training seed 1** (`--seed 1`)",
          "fullsharp18": "Hyper-GoalNet (full), cube-locating encoder, 18 policy epochs",
          "gcbcsharp": "**GCBC, cube-locating encoder** (task_chunk8_sharp*.yaml)",

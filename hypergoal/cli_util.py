@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from collections.abc import Callable
@@ -20,6 +21,17 @@ def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = No
     except HypergoalError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def print_summary(lines: list[str], summary: dict[str, Any], as_json: bool) -> None:

@@ -1,7 +1,7 @@
 """hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
 
     hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S
-                   [--variant full|goal|hyperzero|gcbc] --out report.json
+                   [--variant full|goal|hyperzero|gcbc] [--workers N] [--ray ADDRESS] --out report.json
 
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
@@ -9,12 +9,14 @@ goal detection says done (latent distance < epsilon for the manifest's hold tick
 rollout: the simulator's success signal at that moment (env success), the runtime's verdict (auto success), steps,
 and how far the TCP and the task's objects ended from the goal scene's (simulator state, metres).
 Written next to report.json: report.md (a table), success.png (bars) and goal_distance.png (latent distance over
-time of the first rollouts). Exit codes: 0 done, 1 bad input, 2 usage.
+time of the first rollouts). `--workers N` spreads the rollouts over N processes, `--ray ADDRESS` over a Ray
+cluster; the report is the same either way. Exit codes: 0 done, 1 bad input, 2 usage, 130 Ctrl-C (no report).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
 import sys
@@ -25,9 +27,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, print_summary, run_cli
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
+from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
 from hypergoal.runtime.compare import wilson_interval
 from hypergoal.runtime.goal import check_variant, default_bundle
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
@@ -77,49 +80,111 @@ def goal_stop_tick(distances: np.ndarray, epsilon: float, hold_ticks: int) -> in
 
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
              camera_perturbation: dict[str, float] | None = None, progress: bool = True, detection: bool = True,
-             trace_success: bool = False) -> list[Rollout]:
+             trace_success: bool = False, workers: int | None = None,
+             ray_address: str | None = None) -> list[Rollout]:
     """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
     ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not.
     ``detection=False`` runs every rollout to the episode limit; ``trace_success`` records the simulator's
-    success signal after every tick (``Rollout.success_trace``)."""
-    from hypergoal.sim_bridge.episode import run_expert_episode
-    from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
-    from hypergoal.sim_bridge.sim_driver import InProcessSimArm
+    success signal after every tick (``Rollout.success_trace``).
 
-    class TracedSimArm(InProcessSimArm):
-        """Records the simulator's success signal after each command."""
-
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            self.success_trace: list[bool] = []
-
-        def send(self, joint_targets_rad, gripper):
-            sent = super().send(joint_targets_rad, gripper)
-            self.success_trace.append(bool(self.sim.success()))
-            return sent
-
-    perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
+    ``workers`` > 1 spreads the seeds over that many processes, ``ray_address`` over Ray tasks (``workers`` in
+    flight; None: one per CPU of the cluster); each opens the policy's bundle again (one onnxruntime thread) with
+    the policy's current ``epsilon`` and ``goal_hold_ticks``. A rollout depends only on its seed, so the
+    rollouts, returned in seed order, are the same either way (their ``step_ms`` timings aside)."""
+    if ray_address is not None:
+        import_ray()  # a missing install is told before any work starts
+    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success)
+    if (workers or 1) == 1 and ray_address is None:
+        stream = _in_process(policy, seeds, options)
+    else:
+        setup = (str(policy.manifest.folder), policy.epsilon, policy.goal_hold_ticks, options)
+        stream = ordered_map(_worker_rollout, seeds, initializer=_init_worker, initargs=setup, workers=workers,
+                             ray_address=ray_address)
     rollouts = []
-    bar = _progress(len(seeds), f"{task} {difficulty}", progress)
-    with SimArm() as goal_sim, SimArm(camera_perturbation=perturbation) as sim:
-        limit = max_steps or sim.cfg.max_episode_steps
-        cfg = LoopConfig.load(policy, max_steps=limit)
-        cfg = cfg if detection else replace(cfg, epsilon=None)
-        for seed in seeds:
-            goal = run_expert_episode(goal_sim, task, difficulty, seed).images[-1]  # unperturbed, like goal.png
-            goal_state = goal_sim.privileged()
-            policy.set_goal(goal)
-            arm = (TracedSimArm if trace_success else InProcessSimArm)(task, difficulty, seed, realtime=False, sim=sim)
-            with arm:
-                result = ControlLoop(arm, policy, cfg).run()
-                offsets = scene_offsets_m(sim.privileged(), goal_state)
-            rollouts.append(Rollout(seed, bool(result.env_success), result.auto_success, result.steps,
-                                    result.final_distance, result.distances, result.compute_ms, *offsets,
-                                    np.array(arm.success_trace, bool) if trace_success else None))
-            bar.update(1)
-            bar.set_postfix(success=sum(r.env_success for r in rollouts))
-    bar.close()
+    with stream as results:  # the bar starts once the workers or the Ray cluster are there
+        bar = _progress(len(seeds), f"{task} {difficulty}", progress)
+        try:
+            for rollout in results:
+                rollouts.append(rollout)
+                bar.update(1)
+                bar.set_postfix(success=sum(r.env_success for r in rollouts))
+        finally:
+            bar.close()
     return rollouts
+
+
+class _Rollouts:
+    """What one process needs to run rollouts: the policy, a simulator for the goal scenes (never perturbed) and
+    one for the policy's camera, and the loop config. ``options`` are ``evaluate``'s (task, difficulty, max_steps,
+    camera_perturbation, detection, trace_success)."""
+
+    def __init__(self, policy: Policy, options: tuple):
+        from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
+        from hypergoal.sim_bridge.sim_driver import InProcessSimArm
+
+        class TracedSimArm(InProcessSimArm):
+            """Records the simulator's success signal after each command."""
+
+            def __init__(self, *args, **kwargs):
+                super().__init__(*args, **kwargs)
+                self.success_trace: list[bool] = []
+
+            def send(self, joint_targets_rad, gripper):
+                sent = super().send(joint_targets_rad, gripper)
+                self.success_trace.append(bool(self.sim.success()))
+                return sent
+
+        self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success = options
+        self.policy = policy
+        self._arm_class = TracedSimArm if self.trace_success else InProcessSimArm
+        perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
+        self.goal_sim, self.sim = SimArm(), SimArm(camera_perturbation=perturbation)
+        cfg = LoopConfig.load(policy, max_steps=max_steps or self.sim.cfg.max_episode_steps)
+        self.cfg = cfg if detection else replace(cfg, epsilon=None)
+
+    def rollout(self, seed: int) -> Rollout:
+        from hypergoal.sim_bridge.episode import run_expert_episode
+
+        goal = run_expert_episode(self.goal_sim, self.task, self.difficulty, seed).images[-1]  # like goal.png
+        goal_state = self.goal_sim.privileged()
+        self.policy.set_goal(goal)
+        arm = self._arm_class(self.task, self.difficulty, seed, realtime=False, sim=self.sim)
+        with arm:
+            result = ControlLoop(arm, self.policy, self.cfg).run()
+            offsets = scene_offsets_m(self.sim.privileged(), goal_state)
+        return Rollout(seed, bool(result.env_success), result.auto_success, result.steps, result.final_distance,
+                       result.distances, result.compute_ms, *offsets,
+                       np.array(arm.success_trace, bool) if self.trace_success else None)
+
+    def close(self) -> None:
+        self.goal_sim.close()
+        self.sim.close()
+
+
+@contextlib.contextmanager
+def _in_process(policy: Policy, seeds: list[int], options: tuple):
+    rollouts = _Rollouts(policy, options)
+    try:
+        yield (rollouts.rollout(seed) for seed in seeds)
+    finally:
+        rollouts.close()
+
+
+_worker: _Rollouts | None = None  # a worker process's own policy and simulators, made by _init_worker
+
+
+def _init_worker(bundle: str, epsilon: float | None, goal_hold_ticks: int, options: tuple) -> None:
+    global _worker
+    if _worker is not None:  # a Ray worker process reused for another evaluation
+        _worker.close()
+        _worker = None
+    policy = Policy.from_bundle(bundle, threads=1)
+    policy.epsilon, policy.goal_hold_ticks = epsilon, goal_hold_ticks
+    _worker = _Rollouts(policy, options)
+
+
+def _worker_rollout(seed: int) -> Rollout:
+    return _worker.rollout(seed)
 
 
 def _progress(total: int, desc: str, enabled: bool):
@@ -217,7 +282,14 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
     p.add_argument("--perturb", choices=("none", "camera"), default="none",
                    help="camera: pixel noise, brightness and camera pose jitter (robustness column)")
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=int, default=1, help="onnxruntime threads of the policy (with --workers 1)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="worker processes sharing the rollouts, one policy (1 thread) and simulator each; the report "
+                        "is the same for any number (default 1; with --ray: Ray tasks in flight, default one per "
+                        "CPU of the cluster)")
+    p.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help=f"run the rollouts as Ray tasks on the cluster at ADDRESS (host:6379, ray://host:10001, "
+                        f"auto) or on a Ray instance started here ('local'); needs {CLUSTER_EXTRA}")
     p.add_argument("--out", required=True, help="report.json (report.md and PNG plots are written next to it)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
@@ -230,8 +302,13 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     start = time.monotonic()
     seeds = list(range(args.seed, args.seed + args.episodes))
     camera = dict(camera_perturbation) if args.perturb == "camera" else None
-    rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,
-                        camera_perturbation=camera, progress=not args.no_progress)
+    try:
+        rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,
+                            camera_perturbation=camera, progress=not args.no_progress, workers=args.workers,
+                            ray_address=args.ray)
+    except KeyboardInterrupt:
+        print("interrupted; no report was written.", file=sys.stderr)
+        return EXIT_INTERRUPTED
     summary = summarise(rollouts)
     header = {"bundle": str(bundle), "variant": policy.variant, "task": args.task, "difficulty": args.difficulty,
               "first_seed": args.seed, "perturb": args.perturb, "epsilon": policy.epsilon,

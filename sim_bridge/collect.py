@@ -1,8 +1,9 @@
 """hypergoal-collect: scripted-expert demos in parallel worker processes, written as robomimic-layout HDF5.
 
 Seeds ``seed, seed + 1, ...`` are tried in order; an expert episode that fails its task is discarded and counted,
-never stored. Demo K is always the K-th successful seed, whatever the number of workers, so the same command gives
-the same file. Ctrl-C leaves a valid file holding the demos finished so far (or nothing when there are none).
+never stored. Demo K is always the K-th successful seed, whatever the number of workers (local processes, or Ray
+tasks with ``--ray ADDRESS``), so the same command gives the same file. Ctrl-C leaves a valid file holding the demos
+finished so far (or nothing when there are none).
 """
 
 from __future__ import annotations
@@ -10,14 +11,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import multiprocessing as mp
 import signal
 import sys
 import time
 from pathlib import Path
 
-from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, print_summary, run_cli
+from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, positive_int, print_summary, run_cli
 from hypergoal.errors import HypergoalError
+from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
 
 #: seeds tried are MAX_ATTEMPTS_PER_DEMO per requested demo plus EXTRA_ATTEMPTS, then the collection gives up on a
@@ -27,16 +28,6 @@ EXTRA_ATTEMPTS = 10
 DEFAULT_WORKERS = 2
 
 _ARM = None  # each worker process's own SimArm, made by _init_worker
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def _nonnegative_float(text: str) -> float:
@@ -63,11 +54,15 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hypergoal-collect", description=__doc__.splitlines()[0])
     p.add_argument("--task", required=True, choices=list(TASKS))
     p.add_argument("--difficulty", required=True, choices=list(DIFFICULTIES))
-    p.add_argument("--episodes", required=True, type=_positive_int, help="number of demos to store")
+    p.add_argument("--episodes", required=True, type=positive_int, help="number of demos to store")
     p.add_argument("--seed", type=int, default=0, help="first scene seed (default 0)")
     p.add_argument("--out", required=True, type=Path, help="HDF5 file to write")
-    p.add_argument("--workers", type=_positive_int, default=DEFAULT_WORKERS,
-                   help=f"worker processes (default {DEFAULT_WORKERS})")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help=f"worker processes (default {DEFAULT_WORKERS}; with --ray: Ray tasks in flight, default one "
+                        f"per CPU of the cluster)")
+    p.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help=f"run the episodes as Ray tasks on the cluster at ADDRESS (host:6379, ray://host:10001, "
+                        f"auto) or on a Ray instance started here ('local'); needs {CLUSTER_EXTRA}")
     p.add_argument("--action-noise", type=_nonnegative_float, default=0.0, metavar="SIGMA_RAD",
                    help="DART noise: the arm executes target + N(0, sigma) per joint; the clean target is stored")
     p.add_argument("--miss-fraction", type=_fraction, default=0.0, metavar="F",
@@ -86,14 +81,10 @@ def _init_worker() -> None:
 
 
 def _run(job: tuple[str, str, int, float, float]):
-    """One (task, difficulty, seed, action_noise_rad, miss_fraction) episode in a worker; None when Ctrl-C
-    interrupted it."""
+    """One (task, difficulty, seed, action_noise_rad, miss_fraction) episode in a worker."""
     from hypergoal.sim_bridge.episode import run_expert_episode
 
-    try:
-        return run_expert_episode(_ARM, *job)
-    except KeyboardInterrupt:
-        return None
+    return run_expert_episode(_ARM, *job)
 
 
 @contextlib.contextmanager
@@ -110,15 +101,19 @@ def _sigint_deferred():
         raise KeyboardInterrupt
 
 
-def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, workers: int = DEFAULT_WORKERS,
-            action_noise_rad: float = 0.0, miss_fraction: float = 0.0, force: bool = False,
-            progress: bool = True) -> dict:
-    """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``)."""
+def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *,
+            workers: int | None = DEFAULT_WORKERS, ray_address: str | None = None, action_noise_rad: float = 0.0,
+            miss_fraction: float = 0.0, force: bool = False, progress: bool = True) -> dict:
+    """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``). With
+    ``ray_address`` the episodes run as Ray tasks, ``workers`` of them in flight (None: one per CPU of the
+    cluster); without, ``workers`` processes (None: DEFAULT_WORKERS)."""
     from tqdm import tqdm
 
     from hypergoal.config import load_sim_config
     from hypergoal.sim_bridge.dataset import DemoWriter
 
+    if ray_address is not None:
+        import_ray()  # a missing install is told before anything is written
     cfg = load_sim_config()
     env_args = {"env_name": task, "type": "hypergoal_mujoco", "env_kwargs": {
         "task": task, "difficulty": difficulty, "control_hz": cfg.control_hz, "camera": cfg.camera.name,
@@ -131,27 +126,24 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
     start = time.monotonic()
     interrupted = False
     sigint_handler = signal.getsignal(signal.SIGINT)
-    ctx = mp.get_context("spawn")
+    if ray_address is None:
+        workers = min(workers or DEFAULT_WORKERS, episodes)
+    bar = None
     try:
-        pool = ctx.Pool(min(workers, episodes), initializer=_init_worker)
-    except BaseException:
-        writer.abort()
-        raise
-    bar = tqdm(total=episodes, desc=f"{task} {difficulty}", unit="demo", disable=not progress, file=sys.stderr)
-    try:
-        for ep in pool.imap(_run, jobs):
-            attempted += 1
-            if ep is None:
-                raise KeyboardInterrupt
-            if ep.succeeded:
-                with _sigint_deferred():
-                    writer.add(ep)
-                bar.update(1)
-            else:
-                discarded += 1
-            bar.set_postfix(discarded=discarded)
-            if len(writer.names) == episodes:
-                break
+        with ordered_map(_run, jobs, initializer=_init_worker, workers=workers, ray_address=ray_address) as demos:
+            bar = tqdm(total=episodes, desc=f"{task} {difficulty}", unit="demo", disable=not progress,
+                       file=sys.stderr)
+            for ep in demos:
+                attempted += 1
+                if ep.succeeded:
+                    with _sigint_deferred():
+                        writer.add(ep)
+                    bar.update(1)
+                else:
+                    discarded += 1
+                bar.set_postfix(discarded=discarded)
+                if len(writer.names) == episodes:
+                    break
     except KeyboardInterrupt:
         interrupted = True
         # One Ctrl-C is enough: further ones must not cut the shutdown short and leave a partial file behind.
@@ -160,9 +152,8 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *, 
         writer.abort()
         raise
     finally:
-        bar.close()
-        pool.terminate()
-        pool.join()
+        if bar is not None:
+            bar.close()
     summary = _finish(writer, task, difficulty, episodes, seed, attempted, discarded, interrupted,
                       time.monotonic() - start, action_noise_rad)
     if not interrupted:  # after a Ctrl-C the process is on its way out; later presses stay ignored
@@ -194,7 +185,8 @@ def _finish(writer, task: str, difficulty: str, episodes: int, seed: int, attemp
 def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
     try:
-        summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out, workers=args.workers,
+        summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out,
+                          workers=args.workers, ray_address=args.ray,
                           action_noise_rad=args.action_noise, miss_fraction=args.miss_fraction, force=args.force)
     except KeyboardInterrupt:
         print("interrupted before any demo finished; nothing was written.", file=sys.stderr)

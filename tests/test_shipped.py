@@ -16,9 +16,9 @@ INDEX = yaml.safe_load((ROOT / "models" / "index.yaml").read_text())
 SHIPPED = [(task, variant, folder) for task, variants in INDEX.items() for variant, folder in variants.items()]
 
 
-def test_shipped_bundles_fit_in_25_mb():
+def test_shipped_bundles_fit_in_40_mb():
     size = sum(p.stat().st_size for p in (ROOT / "models").rglob("*") if p.is_file())
-    assert size <= 25e6, f"models/ holds {size / 1e6:.1f} MB"
+    assert size <= 40e6, f"models/ holds {size / 1e6:.1f} MB"
 
 
 @pytest.mark.parametrize("task,variant,folder", SHIPPED)
