@@ -84,6 +84,20 @@ def untrained_like(ckpt_path: Path, variant: str, out: Path) -> Path:
     return out
 
 
+def optimised_nodes(graph: Path, tmp: Path) -> int:
+    """Nodes of ``graph`` as onnxruntime runs it: batch fixed to 1, after its graph optimisations (fusions)."""
+    import onnx
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.add_free_dimension_override_by_name("batch", 1)
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.optimized_model_filepath = str(tmp / f"{graph.stem}.optimised.onnx")
+    options.log_severity_level = 3
+    ort.InferenceSession(str(graph), options, providers=["CPUExecutionProvider"])
+    return len(onnx.load(options.optimized_model_filepath).graph.node)
+
+
 def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp: Path) -> dict:
     bundle = tmp / name
     export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None)
@@ -98,6 +112,8 @@ def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp:
     return {"variant": name, "onnx_median_ms": float(np.median(onnx_ms)), "onnx_p99_ms": float(np.percentile(onnx_ms, 99)),
             "torch_median_ms": float(np.median(torch_ms)), "torch_p99_ms": float(np.percentile(torch_ms, 99)),
             "speedup": float(np.median(torch_ms) / np.median(onnx_ms)), "set_goal_median_ms": float(np.median(goal_ms)),
+            "hypernet_nodes": optimised_nodes(policy.manifest.graph_path("hypernet" if name == "full" else "hypernet_goal"),
+                                              tmp),
             "bundle": str(bundle)}
 
 
@@ -117,11 +133,11 @@ def main() -> None:
         for name, path in (("full", Path(args.full)), ("goal", goal)):
             results.append(bench_variant(name, path, frames, joints, args.repeats, tmp))
         print(f"{'variant':8} {'onnx median':>12} {'p99':>8} {'torch median':>13} {'p99':>8} {'speedup':>8} "
-              f"{'set_goal':>9}")
+              f"{'set_goal':>9} {'hypernet nodes':>15}")
         for r in results:
             print(f"{r['variant']:8} {r['onnx_median_ms']:10.3f} ms {r['onnx_p99_ms']:6.3f} ms "
                   f"{r['torch_median_ms']:11.3f} ms {r['torch_p99_ms']:6.3f} ms {r['speedup']:7.1f}x "
-                  f"{r['set_goal_median_ms']:7.2f} ms")
+                  f"{r['set_goal_median_ms']:7.2f} ms {r['hypernet_nodes']:15d}")
         np.save(tmp / "frames.npy", frames[:50])
         probes = []
         for r in results:

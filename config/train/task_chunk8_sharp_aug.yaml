@@ -32,5 +32,5 @@ stages:
 augment_pad_px: 3
 augment_brightness: 0.2
 augment_pixel_noise_std: 4
-threads: 2
+threads: 1
 val_batches: 8

@@ -174,8 +174,9 @@ class HyPoGen(nn.Module):
         pairs = len(self.gram_pairs[0])
         alpha = (cond @ self.alpha_weight.flatten(1) + self.alpha_bias.flatten()).view(batch, k_blocks, 2, w)
         h_start, out_grad = F.silu(alpha[:, :, 0]), alpha[:, :, 1]                        # (B, K, w) each
-        fwd_h, bwd_g = self.forward_weight[:, :, :w], self.backward_weight[:, :, :w]     # (K, L, w, w)
-        bwd_h = self.backward_weight[:, :, w:2 * w]
+        # what h_l feeds: the next pseudo-forward step and its own backward step, in one product (K, L, w, 2w)
+        hidden_w = torch.cat([self.forward_weight[:, :, :w], self.backward_weight[:, :, w:2 * w]], -1)
+        bwd_g = self.backward_weight[:, :, :w]                                            # (K, L, w, w)
         bias = s["bias0"].expand(n_layers, batch, o_max)                                  # (L, B, O)
         probes = s["probe0"]                                     # U_j^T W V_j for every block j: (L, B|1, K, pp)
         ones = torch.ones(n_layers, batch, 1, dtype=cond.dtype)
@@ -183,7 +184,7 @@ class HyPoGen(nn.Module):
         for k in range(k_blocks):
             code, coef, shift, bias, probe_update = self._refine(
                 probes[:, :, k], bias, h_start[:, k], out_grad[:, k], s["u"][k], self.encode_weight[k],
-                self.encode_bias[k], s["code_w"][k], s["code_b"][k], fwd_h[k], bwd_g[k], bwd_h[k], self.steps[k],
+                self.encode_bias[k], s["code_w"][k], s["code_b"][k], hidden_w[k], bwd_g[k], self.steps[k],
                 s["readout"], s["probe_sums"], ones, self.bias_count, sizes=(k_blocks, p, r, pairs))
             codes.append(code)
             coefs.append(coef)
@@ -209,7 +210,7 @@ class HyPoGen(nn.Module):
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
-def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, fwd_h, bwd_g, bwd_h, step,
+def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, hidden_w, bwd_g, step,
             readout, probe_sums, ones, bias_count, *, sizes: tuple[int, int, int, int]):
     """One refinement block for all L layers at once (shapes in :meth:`HyPoGen.forward`).
 
@@ -222,13 +223,18 @@ def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_
     w = h_start.shape[-1]
     probe = torch.cat([probe.expand(n_layers, batch, p * p), bias @ u], -1)
     e = F.silu(probe @ encode_w + encode_b.unsqueeze(1))                                   # (L, B, w)
-    code_fwd, code_bwd = (e @ code_w + code_b).split(w, -1)                                # (L, B, w) each
-    hidden = [h_start]
+    code_terms = e @ code_w + code_b                        # (L, B, 2w): e_l's share of [forward, backward] step
+    # pseudo-forward: h_(l+1) = SiLU(F [h_l, e_l]); each h_l's share of its backward step is kept for the way back
+    # (the last layer's forward step feeds nothing and is not computed)
+    hidden, back = h_start, []
     for l in range(n_layers - 1):
-        hidden.append(F.silu(hidden[-1] @ fwd_h[l] + code_fwd[l]))
+        terms = hidden @ hidden_w[l] + code_terms[l]                                       # (B, 2w)
+        hidden = F.silu(terms[:, :w])
+        back.append(terms[:, w:])
+    back.append(hidden @ hidden_w[-1, :, w:] + code_terms[-1, :, w:])
     grads, grad = [None] * n_layers, out_grad
     for l in reversed(range(n_layers)):
-        grad = grads[l] = F.silu(grad @ bwd_g[l] + hidden[l] @ bwd_h[l] + code_bwd[l])
+        grad = grads[l] = F.silu(grad @ bwd_g[l] + back[l])
     code = torch.cat([torch.stack(grads), ones], -1)                                       # (L, B, w + 1)
     d_bias, sum_a, sum_b, quad, ua, vb = (code @ readout).split(
         [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)
