@@ -9,7 +9,8 @@ Each worker process calls ``initializer(*initargs)`` once and keeps what it made
 module's globals, where ``run(job)`` finds it. Both are sent by reference, as module and name, so they must be
 module-level functions of an importable module (a command started with ``python -m pkg.module`` is handled), and
 ``initargs`` should hold plain values (a Ray worker prepares again when they compare unequal to the last ones).
-Ray is optional (the ``cluster`` extra) and imported only for ``ray_address``; every node of the cluster needs
+Ray is optional (the ``cluster`` extra) and imported only for ``ray_address`` (``with ray_connection(address):``
+keeps one connection over several maps, as hypergoal-grid does); every node of the cluster needs
 hypergoal installed and the files the jobs name (a bundle folder) at the same paths.
 """
 
@@ -136,17 +137,39 @@ def import_ray():
     return ray
 
 
+@contextlib.contextmanager
+def ray_connection(address: str | None) -> Iterator[None]:
+    """Ray connected to ``address`` (a Ray instance started here for ``LOCAL_RAY``) for the whole block, so that the
+    ``ordered_map`` calls in it share one connection instead of each connecting again; nothing when None."""
+    if address is None:
+        yield
+        return
+    ray = import_ray()
+    started = _connect_ray(ray, address)
+    try:
+        yield
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _connect_ray(ray, address: str) -> bool:
+    """Connect to ``address`` unless connected already (a caller that set Ray up itself keeps it); whether it did."""
+    if ray.is_initialized():
+        return False
+    options = {"include_dashboard": False} if address == LOCAL_RAY else {}
+    try:
+        ray.init(address=address, logging_level=logging.WARNING, **options)
+    except (ConnectionError, ValueError, RuntimeError) as err:
+        raise ClusterError(f"cannot start or reach a Ray cluster at {address!r} ({err}); give the head node's "
+                           f"address (host:6379 or ray://host:10001) or {LOCAL_RAY!r}.") from None
+    return True
+
+
 def _ray_map(run, jobs, initializer, initargs, workers: int | None,
              address: str) -> tuple[Iterator[Any], Callable[[], None]]:
     ray = import_ray()
-    started = not ray.is_initialized()  # a caller that set Ray up itself keeps it
-    if started:
-        options = {"include_dashboard": False} if address == LOCAL_RAY else {}
-        try:
-            ray.init(address=address, logging_level=logging.WARNING, **options)
-        except (ConnectionError, ValueError, RuntimeError) as err:
-            raise ClusterError(f"cannot start or reach a Ray cluster at {address!r} ({err}); give the head node's "
-                               f"address (host:6379 or ray://host:10001) or {LOCAL_RAY!r}.") from None
+    started = _connect_ray(ray, address)
     in_flight = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     task = ray.remote(_call_ray)
     pending: collections.deque = collections.deque()

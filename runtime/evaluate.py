@@ -243,8 +243,43 @@ def _write_bars(summary: dict, path: Path, title: str) -> None:
     cv2.imwrite(str(path), img)
 
 
-def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout], epsilon: float | None,
-                 control_hz: float) -> None:
+@dataclass(frozen=True)
+class EvalRun:
+    """One evaluated cell (bundle x task x difficulty x seeds): the report's header and summary, the rollouts, and
+    what the plots need from the policy."""
+
+    header: dict
+    summary: dict
+    rollouts: list[Rollout]
+    epsilon: float | None
+    control_hz: float
+
+
+def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, episodes: int, *,
+             variant: str | None = None, max_steps: int | None = None,
+             camera_perturbation: dict[str, float] | None = None, threads: int = 1, progress: bool = True,
+             workers: int | None = None, ray_address: str | None = None) -> EvalRun:
+    """What one ``hypergoal-eval`` run computes (``hypergoal-grid`` runs it per cell): open and verify ``bundle``,
+    check it holds ``variant`` (if given), run seeds ``first_seed`` .. ``first_seed + episodes - 1``
+    (``camera_perturbation`` None: unperturbed) and summarise."""
+    policy = Policy.from_bundle(bundle, threads=threads)
+    check_variant(variant, policy.variant, bundle)
+    start = time.monotonic()
+    rollouts = evaluate(policy, task, difficulty, list(range(first_seed, first_seed + episodes)),
+                        max_steps=max_steps, camera_perturbation=camera_perturbation, progress=progress,
+                        workers=workers, ray_address=ray_address)
+    header = {"bundle": str(bundle), "variant": policy.variant, "task": task, "difficulty": difficulty,
+              "first_seed": first_seed, "perturb": "none" if camera_perturbation is None else "camera",
+              "epsilon": policy.epsilon, "seconds": round(time.monotonic() - start, 1)}
+    if camera_perturbation:
+        header["camera_perturbation"] = camera_perturbation
+    return EvalRun(header, summarise(rollouts), rollouts, policy.epsilon, policy.manifest.control_hz)
+
+
+def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
+    """``out`` (the JSON report, written whole or not at all); with ``extras`` also report.md, success.png and
+    goal_distance.png next to it."""
+    header, summary, rollouts = run.header, run.summary, run.rollouts
     out.parent.mkdir(parents=True, exist_ok=True)
     per = [{"seed": r.seed, "env_success": r.env_success, "auto_success": r.auto_success, "steps": r.steps,
             "final_distance": r.final_distance, "final_tcp_from_goal_m": r.final_tcp_from_goal_m,
@@ -253,6 +288,8 @@ def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout]
     tmp = out.with_name(out.name + ".partial")
     tmp.write_text(json.dumps(report, indent=2))
     tmp.replace(out)
+    if not extras:
+        return
     fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
     low, high = summary["success_ci95"]
     md = ["| bundle | task | difficulty | episodes | success (95 % CI) | auto success | detection acc. | "
@@ -264,7 +301,7 @@ def write_report(out: Path, header: dict, summary: dict, rollouts: list[Rollout]
     out.with_suffix(".md").write_text("\n".join(md) + "\n")
     _write_bars(summary, out.with_name("success.png"),
                 f"{header['variant']} {header['task']} {header['difficulty']}, {summary['episodes']} rollouts")
-    plot_distance([r.distances for r in rollouts[:PLOTTED_ROLLOUTS]], epsilon, control_hz,
+    plot_distance([r.distances for r in rollouts[:PLOTTED_ROLLOUTS]], run.epsilon, run.control_hz,
                   out.with_name("goal_distance.png"), title=f"latent distance to goal, first {PLOTTED_ROLLOUTS} "
                                                             f"rollouts (solid: env success)",
                   solid=[r.env_success for r in rollouts[:PLOTTED_ROLLOUTS]])
@@ -297,29 +334,21 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     if args.episodes < 1:
         raise UsageError("--episodes must be at least 1.")
     bundle = args.bundle or default_bundle(args.task, args.variant)
-    policy = Policy.from_bundle(bundle, threads=args.threads)
-    check_variant(args.variant, policy.variant, bundle)
-    start = time.monotonic()
-    seeds = list(range(args.seed, args.seed + args.episodes))
-    camera = dict(camera_perturbation) if args.perturb == "camera" else None
     try:
-        rollouts = evaluate(policy, args.task, args.difficulty, seeds, max_steps=args.max_steps,
-                            camera_perturbation=camera, progress=not args.no_progress, workers=args.workers,
-                            ray_address=args.ray)
+        run = run_eval(bundle, args.task, args.difficulty, args.seed, args.episodes, variant=args.variant,
+                       max_steps=args.max_steps,
+                       camera_perturbation=dict(camera_perturbation) if args.perturb == "camera" else None,
+                       threads=args.threads, progress=not args.no_progress, workers=args.workers,
+                       ray_address=args.ray)
     except KeyboardInterrupt:
         print("interrupted; no report was written.", file=sys.stderr)
         return EXIT_INTERRUPTED
-    summary = summarise(rollouts)
-    header = {"bundle": str(bundle), "variant": policy.variant, "task": args.task, "difficulty": args.difficulty,
-              "first_seed": args.seed, "perturb": args.perturb, "epsilon": policy.epsilon,
-              "seconds": round(time.monotonic() - start, 1)}
-    if camera:
-        header["camera_perturbation"] = camera
-    write_report(Path(args.out), header, summary, rollouts, policy.epsilon, policy.manifest.control_hz)
-    lines = [f"{policy.variant} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
+    write_report(Path(args.out), run)
+    header, summary = run.header, run.summary
+    lines = [f"{header['variant']} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
              f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "
              f"recall {summary['detection_recall'] if summary['detection_recall'] is None else round(summary['detection_recall'], 2)}"
-             f" over {len(rollouts)} rollouts ({header['seconds']:.0f} s) -> {args.out}"]
+             f" over {len(run.rollouts)} rollouts ({header['seconds']:.0f} s) -> {args.out}"]
     print_summary(lines, {**header, **summary}, args.json)
     return 0
 

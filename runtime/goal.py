@@ -64,22 +64,28 @@ def models_dir() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
 
 
+def shipped_bundles(task: str) -> dict[str, Path]:
+    """variant -> the bundle folder models/index.yaml ships for ``task``, in its order (the first is the default);
+    empty for a task it does not list."""
+    index_path = models_dir() / MODELS_INDEX
+    index = yaml.safe_load(index_path.read_text()) if index_path.is_file() else {}
+    return {variant: models_dir() / folder for variant, folder in ((index or {}).get(task) or {}).items()}
+
+
 def default_bundle(task: str | None, variant: str | None = None) -> Path:
     """The shipped bundle for ``task`` and ``variant`` (models/index.yaml; ``None``: the task's first, best-scoring
     entry), or a clear error saying what to pass."""
-    index_path = models_dir() / MODELS_INDEX
-    index = yaml.safe_load(index_path.read_text()) if index_path.is_file() else {}
     if task is None:
         raise GoalInputError("no --bundle was given and the goal has no goal.json naming its task; pass --bundle "
                              "DIR (a folder written by hypergoal-export).")
-    shipped = (index or {}).get(task) or {}
+    shipped = shipped_bundles(task)
     folder = next(iter(shipped.values()), None) if variant is None else shipped.get(variant)
     if folder is None:
         which = "" if variant is None else f"{variant} "
         others = f" (shipped for it: {', '.join(shipped)})" if shipped else ""
         raise GoalInputError(f"no {which}bundle ships for the task {task!r}{others}; pass --bundle DIR (a folder "
                              f"written by hypergoal-export).")
-    return models_dir() / folder
+    return folder
 
 
 def check_variant(asked: str | None, bundle_variant: str, bundle: Path | str) -> None:

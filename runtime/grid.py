@@ -1,0 +1,254 @@
+"""hypergoal-grid: hypergoal-eval over every cell of tasks x difficulties x models, reports in the results folder.
+
+    hypergoal-grid --tasks T [T ...] --models NAME=VARIANT|NAME=BUNDLE_DIR [...] [--difficulties d0 d1 d2]
+                   [--episodes N] [--seed S] [--perturb camera] [--max-steps N] [--workers N] [--ray ADDRESS]
+                   [--out docs/results] [--force] [--json]
+
+A model is NAME=VARIANT, the bundle models/index.yaml ships for each task (as ``hypergoal-eval --variant``), or
+NAME=BUNDLE_DIR, where ``{task}`` stands for the cell's task (``./full`` is a folder named like a variant); a bare
+VARIANT means VARIANT=VARIANT. Every cell runs the same seeds, S to S + N - 1. Cell (task, NAME, d) is written to
+<out>/<task>_<NAME>_<d>.json (--perturb camera: <out>/camera/), where bench/results_table.py reads it: the JSON
+report hypergoal-eval writes for the same arguments, through the same code, without its plots. Every bundle is
+verified for every task before the first rollout; a cell whose report is there already is kept unless --force, so
+a stopped grid resumes where it stopped. Exit codes: 0 done, 1 a bad model or a report in the way, 2 usage,
+130 Ctrl-C (the reports written so far are kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, run_cli
+from hypergoal.errors import HypergoalError, UsageError
+from hypergoal.manifest import VARIANT_GRAPHS, read_manifest
+from hypergoal.parallel import CLUSTER_EXTRA, ray_connection
+from hypergoal.runtime.compare import wilson_interval
+from hypergoal.runtime.evaluate import CAMERA_PERTURBATION, run_eval, write_report
+from hypergoal.runtime.goal import check_variant, default_bundle, shipped_bundles
+
+DIFFICULTIES = ("d0", "d1", "d2")
+#: a model's name goes into its reports' file names, where results_table.py reads it back
+MODEL_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+#: the placeholder in NAME=BUNDLE_DIR replaced by each cell's task
+TASK_PLACEHOLDER = "{task}"
+#: what an existing report must share with the grid's cell to be kept in its place
+SAME_CELL_KEYS = ("task", "difficulty", "episodes", "first_seed", "perturb")
+#: the report fields the summary table shows
+SUMMARY_KEYS = ("episodes", "success_rate", "success_ci95", "auto_success_rate", "detection_accuracy",
+                "detection_recall", "detection_precision")
+
+
+class GridError(HypergoalError):
+    """A model of the grid cannot be evaluated on one of its tasks, or a report in the way is not the cell's
+    (exit code 1)."""
+
+
+@dataclass(frozen=True)
+class Model:
+    """One model of the grid: a shipped ``variant`` (per task, from models/index.yaml) or a ``bundle`` folder
+    (``{task}`` replaced by the task)."""
+
+    name: str
+    variant: str | None = None
+    bundle: str | None = None
+
+    def bundle_for(self, task: str) -> Path | str:
+        return default_bundle(task, self.variant) if self.variant else self.bundle.replace(TASK_PLACEHOLDER, task)
+
+
+@dataclass(frozen=True)
+class Cell:
+    task: str
+    model: Model
+    difficulty: str
+    bundle: Path | str
+    report: Path
+    keep: bool  # its report is there already and is kept
+
+
+def parse_model(text: str) -> Model:
+    """``NAME=VARIANT``, ``NAME=BUNDLE_DIR`` or a bare ``VARIANT``."""
+    name, eq, value = text.partition("=")
+    if not eq:
+        if text in VARIANT_GRAPHS:
+            return Model(text, variant=text)
+        raise GridError(f"the model {text!r} is not NAME=VARIANT, NAME=BUNDLE_DIR or a bare variant "
+                        f"({', '.join(VARIANT_GRAPHS)}); to evaluate the folder {text}, write NAME={text}.")
+    if not MODEL_NAME.fullmatch(name):
+        raise GridError(f"the model name {name!r} (in {text!r}) must be letters, digits, '-' and '_', starting with "
+                        f"a letter or digit, since it goes into the reports' file names.")
+    if not value:
+        raise GridError(f"the model {name} names no variant or bundle folder; write {name}=VARIANT or "
+                        f"{name}=BUNDLE_DIR.")
+    return Model(name, variant=value) if value in VARIANT_GRAPHS else Model(name, bundle=value)
+
+
+def report_path(out: Path, task: str, name: str, difficulty: str, perturb: str) -> Path:
+    """Where results_table.py looks for the cell's report."""
+    return (out if perturb == "none" else out / perturb) / f"{task}_{name}_{difficulty}.json"
+
+
+def plan(tasks: list[str], difficulties: list[str], models: list[Model], out: Path, *, episodes: int,
+         first_seed: int, perturb: str, force: bool) -> list[Cell]:
+    """The grid's cells, task by task, model by model, difficulty by difficulty, once every bundle has been found
+    and verified for every task and every report already there found to be the cell's; else a GridError naming
+    the first that is not."""
+    from hypergoal.sim_bridge.tasks import TASKS
+
+    for what, values in (("task", tasks), ("difficulty", difficulties), ("model name", [m.name for m in models])):
+        twice = sorted({v for v in values if values.count(v) > 1})
+        if twice:
+            raise UsageError(f"the {what} {twice[0]} is given twice; give each once.")
+    for task in tasks:
+        if task not in TASKS:
+            raise UsageError(f"unknown task {task!r}; tasks are: {', '.join(TASKS)}.")
+    cells = []
+    for task in tasks:
+        for model in models:
+            bundle = _checked_bundle(model, task)
+            for difficulty in difficulties:
+                report = report_path(out, task, model.name, difficulty, perturb)
+                asked = dict(zip(SAME_CELL_KEYS, (task, difficulty, episodes, first_seed, perturb)))
+                keep = report.exists() and not force and _check_kept(report, asked)
+                cells.append(Cell(task, model, difficulty, bundle, report, keep))
+    return cells
+
+
+def _checked_bundle(model: Model, task: str) -> Path | str:
+    """The model's bundle for ``task``, its manifest and files verified, holding the variant asked for and, where
+    the manifest names the tasks it was trained on, trained on ``task``."""
+    shipped = shipped_bundles(task)
+    if model.variant and model.variant not in shipped:
+        raise GridError(f"model {model.name} on {task}: no {model.variant} bundle ships for {task} (models/index.yaml "
+                        f"lists: {', '.join(shipped) or 'none'}); give it as {model.name}=BUNDLE_DIR or leave {task} "
+                        f"out of --tasks.")
+    try:
+        bundle = model.bundle_for(task)
+        manifest = read_manifest(bundle)
+        check_variant(model.variant, manifest.variant, bundle)
+    except HypergoalError as err:
+        raise GridError(f"model {model.name} on {task}: {err}") from None
+    trained = (manifest.raw.get("training") or {}).get("tasks") or []
+    if trained and task not in trained:
+        hint = (f"give each task its own bundle ({model.name}=.../{TASK_PLACEHOLDER}_...)" if model.bundle
+                else "fix models/index.yaml")
+        raise GridError(f"model {model.name} on {task}: the bundle {bundle} was trained on {', '.join(trained)}, "
+                        f"not {task}; {hint} or leave {task} out of --tasks.")
+    return bundle
+
+
+def _check_kept(report: Path, asked: dict) -> bool:
+    """True if ``report`` is the cell's (the same task, difficulty, episodes, first seed, perturbation); a GridError
+    if it is another's or unreadable."""
+    try:
+        found = json.loads(report.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        found = None
+    if not isinstance(found, dict):
+        raise GridError(f"{report} is there but is not a readable report; delete it or pass --force to evaluate "
+                        f"the cell again.")
+    differ = [k for k in SAME_CELL_KEYS if found.get(k) != asked[k]]
+    if differ:
+        theirs = ", ".join(f"{k} {found.get(k)!r}" for k in differ)
+        ours = ", ".join(f"{k} {asked[k]!r}" for k in differ)
+        raise GridError(f"{report} holds {theirs} where this grid's cell has {ours}; pass --force to replace it or "
+                        f"give another --out.")
+    return True
+
+
+def _row(cell: Cell, report: dict) -> dict:
+    row = {"task": cell.task, "model": cell.model.name, "difficulty": cell.difficulty, "bundle": str(cell.bundle),
+           "report": str(cell.report), "status": "kept" if cell.keep else "evaluated",
+           **{k: report.get(k) for k in SUMMARY_KEYS}}
+    if row["success_ci95"] is None:  # a report from before hypergoal-eval wrote the interval
+        row["success_ci95"] = list(wilson_interval(round(row["success_rate"] * row["episodes"]), row["episodes"]))
+    return row
+
+
+def format_table(rows: list[dict]) -> list[str]:
+    """The summary table, one line per cell, columns aligned."""
+    fmt = lambda v: "-" if v is None else f"{v:.2f}"  # noqa: E731
+    table = [("task", "model", "d", "episodes", "success (95 % CI)", "auto", "recall", "report")]
+    for r in rows:
+        low, high = r["success_ci95"]
+        table.append((r["task"], r["model"], r["difficulty"], str(r["episodes"]),
+                      f"{fmt(r['success_rate'])} ({fmt(low)}-{fmt(high)})", fmt(r["auto_success_rate"]),
+                      fmt(r["detection_recall"]), r["report"] + (" (kept)" if r["status"] == "kept" else "")))
+    widths = [max(len(line[i]) for line in table) for i in range(len(table[0]))]
+    return ["  ".join(v.ljust(w) for v, w in zip(line, widths)).rstrip() for line in table]
+
+
+def _main(argv: list[str] | None) -> int:
+    p = argparse.ArgumentParser(prog="hypergoal-grid", description=__doc__.splitlines()[0])
+    p.add_argument("--tasks", nargs="+", required=True, metavar="TASK")
+    p.add_argument("--difficulties", nargs="+", choices=DIFFICULTIES, default=list(DIFFICULTIES), metavar="D",
+                   help="d0, d1 and/or d2 (default: all three)")
+    p.add_argument("--models", nargs="+", required=True, metavar="NAME=VARIANT|NAME=BUNDLE_DIR",
+                   help=f"VARIANT ({', '.join(VARIANT_GRAPHS)}): the bundle models/index.yaml ships for each task; "
+                        f"BUNDLE_DIR: a folder, {TASK_PLACEHOLDER} in it replaced by the task; NAME names the "
+                        f"reports; a bare VARIANT is VARIANT=VARIANT")
+    p.add_argument("--episodes", type=positive_int, default=50, help="rollouts per cell")
+    p.add_argument("--seed", type=int, default=10000, help="first seed of every cell; keep clear of the training "
+                                                           "seeds")
+    p.add_argument("--max-steps", type=positive_int, default=None, help="episode limit in ticks (default: the "
+                                                                        "sim's)")
+    p.add_argument("--perturb", choices=("none", "camera"), default="none",
+                   help="camera: hypergoal-eval's camera perturbation; reports go to <out>/camera/")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="worker processes sharing each cell's rollouts (as hypergoal-eval's)")
+    p.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help=f"run the rollouts as Ray tasks on the cluster at ADDRESS, one connection for the whole "
+                        f"grid; needs {CLUSTER_EXTRA}")
+    p.add_argument("--out", type=Path, default=Path("docs/results"), help="results folder (default docs/results)")
+    p.add_argument("--force", action="store_true", help="evaluate cells whose report is there already again")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout, the table on stderr")
+    args = p.parse_args(argv)
+    models = [parse_model(text) for text in args.models]
+    cells = plan(args.tasks, args.difficulties, models, args.out, episodes=args.episodes, first_seed=args.seed,
+                 perturb=args.perturb, force=args.force)
+    camera = dict(CAMERA_PERTURBATION) if args.perturb == "camera" else None
+    start, rows = time.monotonic(), []
+    try:
+        with ray_connection(args.ray):
+            for k, cell in enumerate(cells, 1):
+                where = f"[{k}/{len(cells)}] {cell.task} {cell.model.name} {cell.difficulty}"
+                if cell.keep:
+                    print(f"{where}: kept {cell.report}", file=sys.stderr)
+                    rows.append(_row(cell, json.loads(cell.report.read_text())))
+                    continue
+                print(f"{where} -> {cell.report}", file=sys.stderr)
+                run = run_eval(cell.bundle, cell.task, cell.difficulty, args.seed, args.episodes,
+                               variant=cell.model.variant, max_steps=args.max_steps, camera_perturbation=camera,
+                               progress=not args.no_progress, workers=args.workers, ray_address=args.ray)
+                write_report(cell.report, run, extras=False)
+                rows.append(_row(cell, {**run.header, **run.summary}))
+    except KeyboardInterrupt:
+        done = sum(c.report.exists() for c in cells)
+        print(f"interrupted; {done} of {len(cells)} reports are in {args.out}, and the same command goes on from "
+              f"there.", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    kept = sum(r["status"] == "kept" for r in rows)
+    seconds = round(time.monotonic() - start, 1)
+    total = f"{len(rows)} cell" + "s" * (len(rows) != 1)
+    lines = [*format_table(rows), f"{total}: {len(rows) - kept} evaluated, {kept} kept (their reports were there; "
+                                  f"--force evaluates them again), {seconds:.0f} s -> {args.out}"]
+    print("\n".join(lines), file=sys.stderr if args.json else sys.stdout)
+    if args.json:
+        print(json.dumps({"out": str(args.out), "seconds": seconds, "evaluated": len(rows) - kept, "kept": kept,
+                          "cells": rows}, sort_keys=True))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_cli(_main, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
