@@ -3,6 +3,11 @@
 # it was trained on; why each was chosen: README, "Closed-loop results" (reports in docs/results/).
 pick_place:
   gcbc: pick_place_gcbc
+  # Hyper-GoalNet on the camera-augmented recipe (600 demos, one training seed). The GCBC above stays the default:
+  # it leads at d2 (0.90 against 0.64 / 0.60), a gap about as large as one training seed can move a full model (0.28
+  # on sweep), so whether the lead is more than seed noise is not established
+  full: pick_place_full  # 1.00 / 0.88 / 0.64
+  goal: pick_place_goal  # G-variant (weights once per goal): 1.00 / 0.96 / 0.60
 stack:
   gcbc: stack_gcbc
   full: stack_full       # Hyper-GoalNet, as good as the GCBC on stack (hypergoal-run --variant full)
