@@ -27,8 +27,8 @@ def _section(cls, raw: Mapping[str, Any] | None, name: str):
 @dataclass(frozen=True)
 class OptimConfig:
     """Adam with cosine decay per stage; ``grad_clip`` is the max global gradient norm. ``compile_hypernet``
-    compiles HyPoGen's refinement block with ``torch.compile`` (about 20 s once per process; its forward and
-    backward then run about 1.4x faster at batch 256 on 2 cores, ``bench/bench_train.py --compile``)."""
+    compiles HyPoGen's refinement block with ``torch.compile`` (about 20 s once per process; the policy-stage step
+    is then about 1.25x faster at batch 256 on 2 cores, ``bench/bench_train.py --compile``)."""
 
     lr: float = 5e-4
     batch_size: int = 256
