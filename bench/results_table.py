@@ -20,7 +20,7 @@ from pathlib import Path
 from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
-# chunk-1 runs of config/train/task.yaml, "d0onlyk8" the previous session's pick_place-d0-only model; the gcbc<...>
+# chunk-1 runs of config/train/task.yaml, "d0onlyk8" the pick_place model trained on 200 d0 demos only (default.yaml); the gcbc<...>
 # rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file); "...sharp"
 # the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x);
