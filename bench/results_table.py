@@ -21,7 +21,7 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
 # chunk-1 runs of config/train/task.yaml, "d0onlyk8" the pick_place model trained on 200 d0 demos only (default.yaml); the gcbc<...>
-# rows are the levers tried on GCBC (README "What was tried"); "...cal" the same bundle exported again with the goal
+# rows are the levers tried on GCBC (docs/results.md, "What was tried"); "...cal" the same bundle exported again with the goal
 # threshold calibration of export/calibrate.py as it is now (at rest, 60 demos spread over every file); "...sharp"
 # the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x);
 # "...eps" the same bundle exported again with the goal threshold chosen in closed loop (bench/epsilon_closed_loop.py);

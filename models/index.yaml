@@ -1,6 +1,6 @@
 # Shipped bundles: task -> variant -> folder under models/. hypergoal-run and hypergoal-eval use a task's first entry
 # when neither --bundle nor --variant is given. Each folder is a hypergoal-export bundle; its manifest.yaml says what
-# it was trained on; why each was chosen: README, "Closed-loop results" (reports in docs/results/).
+# it was trained on; why each was chosen: docs/results.md (reports in docs/results/).
 pick_place:
   gcbc: pick_place_gcbc
   # Hyper-GoalNet on the camera-augmented recipe (600 demos, one training seed). The GCBC above stays the default:

@@ -1,5 +1,5 @@
 # One model per task on demos of all three difficulties (~600 demos, ~90k frames), sized for 2 shared CPU cores.
-# Single-step actions (chunk k = 1): at the same budget k = 1 reached 19/20 closed loop vs 12/20 for k = 8 (README).
+# Single-step actions (chunk k = 1): at the same budget k = 1 reached 19/20 closed loop vs 12/20 for k = 8 (docs/results.md).
 # With 3x the demos of default.yaml each epoch is 3x longer, so fewer epochs give as many optimiser steps.
 data:
   image_size_px: 64

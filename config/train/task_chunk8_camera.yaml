@@ -2,7 +2,7 @@
 # while pretraining: a gain per frame from 1 +- 0.15 and Gaussian pixel noise of 4 (0-255 units) -- what
 # `hypergoal-eval --perturb camera` applies. Under that perturbation brightness alone broke the shipped pick_place
 # model (bench/eval_camera.py, d0: 0.05 with brightness only, 0.45 with noise only, 0.20 with the camera pose jitter
-# only, 0.00 with all three; README "Closed-loop results"). The pose jitter (~1-2 px at 64 px) is not augmented
+# only, 0.00 with all three; docs/results.md). The pose jitter (~1-2 px at 64 px) is not augmented
 # here: a random shift also blurs the absolute positions the privileged regression reads (augment_pad_px).
 data:
   image_size_px: 64
