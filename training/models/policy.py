@@ -14,7 +14,7 @@ from hypergoal.theta import ThetaLayout
 from hypergoal.training.models.config import ModelConfig
 from hypergoal.training.modules.encoders import ConvEncoder, ProprioEncoder, to_float_image
 from hypergoal.training.modules.hypernet import HyperZeroHeads, HyPoGen
-from hypergoal.training.modules.lowrank import CodedTheta, LowRankTheta
+from hypergoal.training.modules.lowrank import LowRankTheta
 from hypergoal.training.modules.mlp import MLP
 
 
@@ -49,7 +49,7 @@ class GoalPolicy(nn.Module):
         return self.encoder(to_float_image(image_uint8))
 
     def theta(self, z_cur: torch.Tensor, z_goal: torch.Tensor,
-              precomputed: dict[str, torch.Tensor] | None = None) -> CodedTheta | LowRankTheta:
+              precomputed: dict[str, torch.Tensor] | None = None) -> LowRankTheta:
         """The target MLP's weights for each sample (factorised; ``.dense()`` gives theta (B, P)).
         ``precomputed``: ``self.hyper.precompute()``, for the HyPoGen variants, to reuse it."""
         if self.cfg.variant == "full":

@@ -10,7 +10,7 @@ How it is computed, for speed on a CPU (training at batch 256 and the exported g
 parameters of all blocks and layers are stored stacked, so a block is a few batched ops over the L layers instead
 of L times as many small ones; and since A and B are linear in the code, what a block needs of an update -- the
 mean and spread of A B^T, the later blocks' probes of it -- comes from the code through matrices precomputed once
-per forward, so no factor is built inside the loop (:class:`.lowrank.CodedTheta` keeps theta as the codes).
+per forward, so no factor is built inside the loop (:class:`.lowrank.CodedLayer` keeps theta as the codes).
 ``tests/hypogen_reference.py`` is the plain layer-by-layer computation this must equal.
 The baseline HyperZero (direct per-layer heads) lives here too.
 """
@@ -25,7 +25,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from hypergoal.theta import ThetaLayout
-from hypergoal.training.modules.lowrank import EPS, CodedLayer, CodedTheta, LowRankLayer, LowRankTheta
+from hypergoal.training.modules.lowrank import EPS, CodedLayer, LowRankLayer, LowRankTheta
 from hypergoal.training.modules.mlp import MLP
 
 
@@ -163,9 +163,12 @@ class HyPoGen(nn.Module):
             # the code's share of the forward and backward steps, with their biases: (K, L, w, 2w), (K, L, 1, 2w)
             "code_w": torch.cat([fw[:, :, w:], bw[:, :, 2 * w:]], -1),
             "code_b": torch.cat([self.forward_bias, self.backward_bias], -1).unsqueeze(2),
+            # what h_l feeds: the next pseudo-forward step and its own backward step, in one product (K, L, w, 2w);
+            # the output gradient's share of the backward step (K, L, w, w)
+            "hidden_w": torch.cat([fw[:, :, :w], bw[:, :, w:2 * w]], -1), "grad_w": bw[:, :, :w],
         }
 
-    def forward(self, cond: torch.Tensor, precomputed: dict[str, torch.Tensor] | None = None) -> CodedTheta:
+    def forward(self, cond: torch.Tensor, precomputed: dict[str, torch.Tensor] | None = None) -> LowRankTheta:
         """theta for ``cond`` (B, cond_dim). ``precomputed``: :meth:`precompute`'s result for these parameters,
         to reuse it (an exported graph holds it as constants); by default it is computed here."""
         s = self.precompute() if precomputed is None else precomputed
@@ -174,9 +177,6 @@ class HyPoGen(nn.Module):
         pairs = len(self.gram_pairs[0])
         alpha = (cond @ self.alpha_weight.flatten(1) + self.alpha_bias.flatten()).view(batch, k_blocks, 2, w)
         h_start, out_grad = F.silu(alpha[:, :, 0]), alpha[:, :, 1]                        # (B, K, w) each
-        # what h_l feeds: the next pseudo-forward step and its own backward step, in one product (K, L, w, 2w)
-        hidden_w = torch.cat([self.forward_weight[:, :, :w], self.backward_weight[:, :, w:2 * w]], -1)
-        bwd_g = self.backward_weight[:, :, :w]                                            # (K, L, w, w)
         bias = s["bias0"].expand(n_layers, batch, o_max)                                  # (L, B, O)
         probes = s["probe0"]                                     # U_j^T W V_j for every block j: (L, B|1, K, pp)
         ones = torch.ones(n_layers, batch, 1, dtype=cond.dtype)
@@ -184,7 +184,7 @@ class HyPoGen(nn.Module):
         for k in range(k_blocks):
             code, coef, shift, bias, probe_update = self._refine(
                 probes[:, :, k], bias, h_start[:, k], out_grad[:, k], s["u"][k], self.encode_weight[k],
-                self.encode_bias[k], s["code_w"][k], s["code_b"][k], hidden_w[k], bwd_g[k], self.steps[k],
+                self.encode_bias[k], s["code_w"][k], s["code_b"][k], s["hidden_w"][k], s["grad_w"][k], self.steps[k],
                 s["readout"], s["probe_sums"], ones, self.bias_count, sizes=(k_blocks, p, r, pairs))
             codes.append(code)
             coefs.append(coef)
@@ -194,7 +194,7 @@ class HyPoGen(nn.Module):
         return self._theta(codes, coefs, shifts, bias)
 
     def _theta(self, codes: list[torch.Tensor], coefs: list[torch.Tensor], shifts: list[torch.Tensor],
-               bias: torch.Tensor) -> CodedTheta:
+               bias: torch.Tensor) -> LowRankTheta:
         """theta as the K blocks' codes, layer by layer, with each layer's own (unpadded) decoder."""
         code, coef, shift = torch.stack(codes, 2), torch.stack(coefs, -1), torch.stack(shifts).sum(0)
         layers, r = [], self.rank
@@ -203,14 +203,14 @@ class HyPoGen(nn.Module):
             dec_a, dec_b = weight[: spec.out_dim * r], weight[spec.out_dim * r: (spec.out_dim + spec.in_dim) * r]
             layers.append(CodedLayer(self.template.weights[l], bias[l, :, : spec.out_dim], code[l], coef[l], shift[l],
                                      dec_a.view(spec.out_dim, r, -1), dec_b.view(spec.in_dim, r, -1)))
-        return CodedTheta(self.layout, layers)
+        return LowRankTheta(self.layout, layers)
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
         _stack_per_block_parameters(state_dict, prefix)
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
-def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, hidden_w, bwd_g, step,
+def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, hidden_w, grad_w, step,
             readout, probe_sums, ones, bias_count, *, sizes: tuple[int, int, int, int]):
     """One refinement block for all L layers at once (shapes in :meth:`HyPoGen.forward`).
 
@@ -234,7 +234,7 @@ def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_
     back.append(hidden @ hidden_w[-1, :, w:] + code_terms[-1, :, w:])
     grads, grad = [None] * n_layers, out_grad
     for l in reversed(range(n_layers)):
-        grad = grads[l] = F.silu(grad @ bwd_g[l] + back[l])
+        grad = grads[l] = F.silu(grad @ grad_w[l] + back[l])
     code = torch.cat([torch.stack(grads), ones], -1)                                       # (L, B, w + 1)
     d_bias, sum_a, sum_b, quad, ua, vb = (code @ readout).split(
         [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)

@@ -3,8 +3,8 @@
 A hypernetwork whose updates are low rank never needs the dense (B, out, in) weights while training: the MLP's
 matrix-vector products, the normalisation of each update over the whole tensor and the weight probes all follow
 from the factors in O(rank * (out + in)) per sample. ``dense()`` gives the exact same weights for export and for
-checking against the plain functional MLP. :class:`LowRankTheta` keeps one tensor set per layer (HyperZero);
-:class:`StackedTheta` keeps the layers zero-padded to a common size and stacked (HyPoGen).
+checking against the plain functional MLP. :class:`LowRankLayer` keeps the factors themselves (HyperZero);
+:class:`CodedLayer` keeps a layer's updates as the codes of a linear decoder (HyPoGen).
 """
 
 from __future__ import annotations
@@ -60,10 +60,11 @@ class LowRankLayer:
 
 @dataclass
 class LowRankTheta:
-    """All layers of the target MLP for a batch, in factorised form."""
+    """All layers of the target MLP for a batch, in factorised form (:class:`LowRankLayer` s for HyperZero,
+    :class:`CodedLayer` s for HyPoGen)."""
 
     layout: ThetaLayout
-    layers: list[LowRankLayer]
+    layers: list[LowRankLayer] | list[CodedLayer]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """The target MLP: x (B, in) -> (B, out); SiLU between layers, none after the last."""
@@ -124,14 +125,3 @@ class CodedLayer:
         a_t = torch.cat([a_t, -self.shift.view(batch, 1, 1).expand(batch, 1, out_dim)], 1)
         b_t = torch.cat([b_t, torch.ones_like(b_t[:, :1])], 1)
         return self.w0 + a_t.transpose(1, 2) @ b_t
-
-
-@dataclass
-class CodedTheta:
-    """All layers of the target MLP for a batch as :class:`CodedLayer` s."""
-
-    layout: ThetaLayout
-    layers: list[CodedLayer]
-
-    forward = LowRankTheta.forward
-    dense = LowRankTheta.dense
