@@ -27,7 +27,7 @@ from hypergoal.runtime.policy import Policy
 from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
 from hypergoal.training.checkpoint import load_checkpoint
-from hypergoal.training.rollout import TorchAgent
+from hypergoal.evaluation.rollout import TorchAgent
 
 ROOT = Path(__file__).resolve().parents[1]
 

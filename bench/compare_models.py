@@ -1,4 +1,4 @@
-"""Two models' closed-loop success compared on the same seeds, with their uncertainty (runtime/compare.py).
+"""Two models' closed-loop success compared on the same seeds, with their uncertainty (evaluation/compare.py).
 
     python bench/compare_models.py --pair pick_place fullsharp gcbcsharp --pair stack fullsharp gcbcsharp \\
         [--root docs/results] [--difficulty d0 d1 d2]
@@ -17,7 +17,7 @@ import sys
 from functools import reduce
 from pathlib import Path
 
-from hypergoal.runtime.compare import pair_reports, wilson_interval
+from hypergoal.evaluation.compare import pair_reports, wilson_interval
 
 
 def _rate(successes: int, n: int) -> str:

@@ -21,7 +21,7 @@ import torch
 from hypergoal.sim_bridge.constants import CUBE_HALF_M
 from hypergoal.training.checkpoint import load_checkpoint
 from hypergoal.training.data import preprocess_frames
-from hypergoal.training.rollout import TorchAgent
+from hypergoal.evaluation.rollout import TorchAgent
 
 REST_HEIGHT_M = CUBE_HALF_M + 0.005  # object centre below this height [m]: resting on the table
 RIDGE = 1e-3            # ridge penalty of the probe, on standardised-free latents (LayerNorm keeps them O(1))

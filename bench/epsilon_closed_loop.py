@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hypergoal.runtime.evaluate import detection_rates, evaluate, goal_stop_tick
+from hypergoal.evaluation.evaluate import detection_rates, evaluate, goal_stop_tick
 from hypergoal.runtime.policy import Policy
 
 #: candidate thresholds, as multiples of the bundle's epsilon

@@ -3,7 +3,7 @@
     python bench/eval_camera.py --pixel-noise-std 4 -- \\
         --bundle models/pick_place_gcbc --task pick_place --difficulty d0 --episodes 30 --out runs/diag/r.json
 
-The degradations given here take the place of runtime/evaluate.py's CAMERA_PERTURBATION; those not given are
+The degradations given here take the place of evaluation/evaluate.py's CAMERA_PERTURBATION; those not given are
 off. Everything after "--" goes to hypergoal-eval unchanged, with --perturb camera added.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-import hypergoal.runtime.evaluate as evaluate
+import hypergoal.evaluation.evaluate as evaluate
 
 
 def main() -> int:

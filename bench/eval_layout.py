@@ -14,7 +14,7 @@ import dataclasses
 import sys
 
 import hypergoal.sim_bridge.tasks.base as task_base
-from hypergoal.runtime.evaluate import main as evaluate_main
+from hypergoal.evaluation.evaluate import main as evaluate_main
 
 
 def main() -> int:

@@ -30,7 +30,7 @@ from hypergoal.training import losses
 from hypergoal.training.config import TrainConfig, load_train_config
 from hypergoal.training.data import DemoStore, NormStats, iterate_split
 from hypergoal.training.modules.mlp import MLP
-from hypergoal.training.rollout import SUCCESS_HOLD_TICKS, ChunkEnsemble
+from hypergoal.evaluation.rollout import SUCCESS_HOLD_TICKS, ChunkEnsemble
 from hypergoal.training.trainer import PRIVILEGED_SCALE_FLOOR
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from hypergoal.runtime.compare import Paired, ReportMismatch, mcnemar_exact_p, pair_reports, wilson_interval
+from hypergoal.evaluation.compare import Paired, ReportMismatch, mcnemar_exact_p, pair_reports, wilson_interval
 
 REPO = Path(__file__).resolve().parents[1]
 

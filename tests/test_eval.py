@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.runtime.evaluate import Rollout, evaluate, goal_stop_tick, scene_offsets_m, summarise
+from hypergoal.evaluation.evaluate import Rollout, evaluate, goal_stop_tick, scene_offsets_m, summarise
 from hypergoal.runtime.policy import Policy
 from tests.export_fixtures import make_checkpoint
 
@@ -23,7 +23,7 @@ def bundle(tmp_path_factory):
 
 
 def _eval(bundle, out, *extra):
-    return subprocess.run([sys.executable, "-m", "hypergoal.runtime.evaluate", "--bundle", str(bundle), "--task",
+    return subprocess.run([sys.executable, "-m", "hypergoal.evaluation.evaluate", "--bundle", str(bundle), "--task",
                            "reach", "--difficulty", "d0", "--episodes", "2", "--seed", "10000", "--max-steps", "6",
                            "--out", str(out), "--no-progress", "--json", *extra], capture_output=True, text=True)
 

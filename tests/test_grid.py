@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.runtime.grid import Model, parse_model, report_path
+from hypergoal.evaluation.grid import Model, parse_model, report_path
 from tests.export_fixtures import make_checkpoint
 
 #: the report fields that are timings, so differ from run to run
@@ -39,7 +39,7 @@ def env(models):
 
 
 def grid(env, out, *args):
-    return subprocess.run([sys.executable, "-m", "hypergoal.runtime.grid", "--out", str(out), *args],
+    return subprocess.run([sys.executable, "-m", "hypergoal.evaluation.grid", "--out", str(out), *args],
                           capture_output=True, text=True, timeout=300, env=env)
 
 
@@ -69,7 +69,7 @@ def test_each_cell_is_the_report_hypergoal_eval_writes(models, env, first_grid, 
     for task in TASKS:
         for name, how in (("g", ["--variant", "goal"]), ("gc", ["--bundle", str(models / "gcbc")])):
             single = tmp_path / f"{task}_{name}" / "report.json"
-            proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.evaluate", *how, "--task", task,
+            proc = subprocess.run([sys.executable, "-m", "hypergoal.evaluation.evaluate", *how, "--task", task,
                                    "--difficulty", "d0", "--episodes", "2", "--seed", "10000", "--max-steps", "5",
                                    "--out", str(single), "--no-progress"], capture_output=True, text=True,
                                   timeout=300, env=env)
@@ -155,7 +155,7 @@ def test_perturbed_reports_go_under_camera(models, env, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert [p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()] == ["camera/reach_gc_d0.json"]
     single = tmp_path / "single.json"
-    proc = subprocess.run([sys.executable, "-m", "hypergoal.runtime.evaluate", "--bundle", str(models / "gcbc"),
+    proc = subprocess.run([sys.executable, "-m", "hypergoal.evaluation.evaluate", "--bundle", str(models / "gcbc"),
                            "--task", "reach", "--difficulty", "d0", "--episodes", "1", "--max-steps", "4",
                            "--perturb", "camera", "--out", str(single), "--no-progress"], capture_output=True,
                           text=True, timeout=300, env=env)

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.runtime.evaluate import evaluate
+from hypergoal.evaluation.evaluate import evaluate
 from hypergoal.runtime.policy import Policy
 from tests.export_fixtures import make_checkpoint
 
@@ -37,7 +37,7 @@ def run(module, *args):
 
 
 def eval_report(bundle, out, *extra):
-    proc = run("hypergoal.runtime.evaluate", "--bundle", str(bundle), "--task", "reach", "--difficulty", "d0",
+    proc = run("hypergoal.evaluation.evaluate", "--bundle", str(bundle), "--task", "reach", "--difficulty", "d0",
                "--episodes", str(len(SEEDS)), "--seed", str(SEEDS[0]), "--max-steps", "8", "--out", str(out),
                "--no-progress", *extra)
     assert proc.returncode == 0, proc.stderr
@@ -93,7 +93,7 @@ def test_rollouts_cross_process_boundaries_whole(bundle):
 def test_ctrl_c_stops_the_workers_without_a_traceback(bundle, tmp_path):
     """Ctrl-C at a terminal reaches the whole process group, workers included, once the first rollouts are in."""
     out = tmp_path / "r" / "report.json"
-    proc = subprocess.Popen([sys.executable, "-m", "hypergoal.runtime.evaluate", "--bundle", str(bundle), "--task",
+    proc = subprocess.Popen([sys.executable, "-m", "hypergoal.evaluation.evaluate", "--bundle", str(bundle), "--task",
                              "reach", "--difficulty", "d0", "--episodes", "40", "--max-steps", "100", "--workers",
                              "2", "--out", str(out)], stderr=subprocess.PIPE, start_new_session=True)
     seen, deadline = b"", time.monotonic() + 120
@@ -112,7 +112,7 @@ def test_ray_without_ray_installed_is_one_sentence(bundle, tmp_path):
     """Ray hidden from the process as if not installed: exit 1, the extra named, no traceback, nothing written."""
     sentence = 'error: --ray needs Ray, which is not installed; install it with pip install "hypergoal[cluster]".'
     for module, args in (("hypergoal.sim_bridge.collect", ["--out", str(tmp_path / "d.hdf5")]),
-                         ("hypergoal.runtime.evaluate", ["--bundle", str(bundle), "--out", str(tmp_path / "r.json")])):
+                         ("hypergoal.evaluation.evaluate", ["--bundle", str(bundle), "--out", str(tmp_path / "r.json")])):
         code = f"import sys; sys.modules['ray'] = None; from {module} import main; sys.exit(main(sys.argv[1:]))"
         proc = subprocess.run([sys.executable, "-c", code, "--task", "reach", "--difficulty", "d0", "--episodes", "1",
                                "--ray", "local", *args], capture_output=True, text=True, timeout=120)

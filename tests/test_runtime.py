@@ -26,7 +26,7 @@ from hypergoal.runtime.recorder import Recorder, read_steps
 from hypergoal.runtime.safety import SafetyFilter
 from hypergoal.sim_bridge.sim_driver import InProcessSimArm
 from hypergoal.training.checkpoint import load_checkpoint
-from hypergoal.training.rollout import TorchAgent
+from hypergoal.evaluation.rollout import TorchAgent
 from tests.export_fixtures import make_checkpoint
 
 QUIET = dict(log=lambda *_: None)

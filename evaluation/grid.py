@@ -28,8 +28,8 @@ from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, run_cli
 from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS, read_manifest
 from hypergoal.parallel import CLUSTER_EXTRA, ray_connection
-from hypergoal.runtime.compare import wilson_interval
-from hypergoal.runtime.evaluate import CAMERA_PERTURBATION, run_eval, write_report
+from hypergoal.evaluation.compare import wilson_interval
+from hypergoal.evaluation.evaluate import CAMERA_PERTURBATION, run_eval, write_report
 from hypergoal.runtime.goal import check_variant, default_bundle, shipped_bundles
 
 DIFFICULTIES = ("d0", "d1", "d2")

@@ -31,7 +31,7 @@ from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, print_summary, ru
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
-from hypergoal.runtime.compare import wilson_interval
+from hypergoal.evaluation.compare import wilson_interval
 from hypergoal.runtime.goal import check_variant, default_bundle
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.plot import plot_distance

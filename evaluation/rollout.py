@@ -1,7 +1,7 @@
 """Closed-loop rollouts of a checkpoint in the simulator, in torch (before the ONNX runtime exists, and as its
 reference). Validation loss does not predict success; this does.
 
-    python -m hypergoal.training.rollout run/model.pt --task pick_place --difficulty d0 --episodes 20 --seed 10000
+    python -m hypergoal.evaluation.rollout run/model.pt --task pick_place --difficulty d0 --episodes 20 --seed 10000
 
 For each seed: the goal image is the scripted expert's final frame of that scene; the policy then runs from the
 reset with its action chunk blended by temporal ensembling; success is the simulator's own signal.
@@ -99,7 +99,7 @@ def rollout(agent: TorchAgent, arm: SimArm, task: str, difficulty: str, seed: in
 
 
 def _main(argv: list[str] | None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hypergoal.training.rollout", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m hypergoal.evaluation.rollout", description=__doc__.splitlines()[0])
     p.add_argument("checkpoint")
     p.add_argument("--task", default="pick_place")
     p.add_argument("--difficulty", default="d0")
