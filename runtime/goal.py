@@ -11,10 +11,13 @@ import cv2
 import numpy as np
 import yaml
 
+import hypergoal
 from hypergoal.errors import HypergoalError, UsageError
 
 #: models/index.yaml maps task -> variant -> bundle folder (relative to models/); a task's first entry is its default
 MODELS_INDEX = "index.yaml"
+#: the folder the package ships its data in (models/, examples/), next to hypergoal/__init__.py
+PACKAGE_DATA_DIR = Path(hypergoal.__file__).resolve().parent
 
 
 class GoalInputError(HypergoalError):
@@ -31,7 +34,7 @@ class Goal:
 
 def load_goal(path: Path | str) -> Goal:
     """Read a goal PNG (any 8-bit RGB image file) and the ``goal.json`` written next to it by hypergoal-sim goal."""
-    path = Path(path)
+    path = find_goal(path)
     if not path.is_file():
         raise GoalInputError(f"no goal image at {path}; make one with `hypergoal-sim goal` or give its path.")
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
@@ -59,9 +62,25 @@ def load_goal(path: Path | str) -> Goal:
 
 
 def models_dir() -> Path:
-    """Where shipped bundles live: $HYPERGOAL_MODELS, else the repository's models/ folder."""
+    """Where shipped bundles live: $HYPERGOAL_MODELS, else the models/ folder installed with the package (in a
+    checkout, hypergoal/models links to the repository's models/)."""
     env = os.environ.get("HYPERGOAL_MODELS")
-    return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
+    return Path(env) if env else (PACKAGE_DATA_DIR / "models").resolve()
+
+
+def examples_dir() -> Path:
+    """The example goals installed with the package: examples/<task>/goal.png and goal.json."""
+    return (PACKAGE_DATA_DIR / "examples").resolve()
+
+
+def find_goal(path: Path | str) -> Path:
+    """``path``, or for a relative ``examples/<task>/goal.png`` that the working folder does not have, the example
+    goal installed with the package (so the Quickstart's command works from any folder after a wheel install)."""
+    path = Path(path)
+    if path.is_absolute() or path.exists() or path.parts[:1] != ("examples",):
+        return path
+    shipped = examples_dir().joinpath(*path.parts[1:])
+    return shipped if shipped.is_file() else path
 
 
 def shipped_bundles(task: str) -> dict[str, Path]:
