@@ -34,12 +34,14 @@ class ZenohLink:
 @dataclass(frozen=True)
 class CanBus:
     """The python-can bus: ``interface`` (``socketcand`` here, ``socketcan`` on a robot) and ``channel``;
-    ``host``/``port`` only for socketcand (where the bridge serves the bus)."""
+    ``host``/``port`` only for socketcand (where the bridge serves the bus), and ``max_connections``, how many
+    clients the bridge's socketcand endpoint serves at once (None where the file leaves it out)."""
 
     interface: str
     channel: str
     host: str | None
     port: int | None
+    max_connections: int | None = None
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,11 @@ def _can(raw: Mapping[str, Any] | None, path: Path) -> CanBus | None:
         if host is None or port is None:
             raise ConfigError(f"arm config {path}: a socketcand bus needs can.host and can.port.")
         port = int(require_finite("can.port", port, positive=True)[0])
-    return CanBus(interface, channel, None if host is None else str(host), port)
+    cap = raw.get("max_connections")
+    if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool) or cap < 1):
+        raise ConfigError(f"arm config {path}: can.max_connections must be a whole number of at least 1, got "
+                          f"{cap!r}.")
+    return CanBus(interface, channel, None if host is None else str(host), port, cap)
 
 
 def _camera(raw: Mapping[str, Any] | None, path: Path) -> CameraSettings | None:

@@ -3,8 +3,9 @@
 A reader thread owns the bus: it opens it (for socketcand only once the endpoint accepts connections, so a client
 started before the arm waits instead of failing), sends the host heartbeat and ENABLE, decodes every frame,
 assembles feedback groups into states, and notes the arm's heartbeat and e-stops. When no arm heartbeat arrived for
-three periods the link counts as lost; a socketcand connection is then closed and opened again once the endpoint is
-back. ``send`` only encodes and writes five frames.
+MISSED_HEARTBEATS periods the link counts as lost; a socketcand connection is then closed and opened again once the
+endpoint is back (and the handshake, heartbeat and ENABLE(1), sent again). ``send`` only encodes and writes five
+frames; :meth:`CanArm.clear_arm_estop` sends the frame sequence that clears an e-stop.
 """
 
 from __future__ import annotations
@@ -19,18 +20,16 @@ import can
 import numpy as np
 
 from hypergoal.can_wire import (
-    GRIPPER_LSB, JOINT_LSB_RAD, Estop, Group, GroupAssembler, Heartbeat, decode_frame, encode_enable_frame,
-    encode_estop_frame, encode_group, encode_heartbeat_frame,
+    CAN_SEQ_BITS, GRIPPER_LSB, JOINT_LSB_RAD, MISSED_HEARTBEATS, Estop, Group, GroupAssembler, Heartbeat, decode_frame,
+    encode_enable_frame, encode_estop_clear_frame, encode_estop_frame, encode_group, encode_heartbeat_frame,
 )
 from hypergoal.drivers.arm import ArmError, SentCommand
 from hypergoal.drivers.arm_config import ArmConfig, CanBus, require
 from hypergoal.drivers.camera import OpenCVCamera
 from hypergoal.drivers.remote import RemoteArm
 from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query
-from hypergoal.wire import WireError, ZenohKeys
+from hypergoal.wire import StateFlag, WireError, ZenohKeys
 
-#: heartbeats the arm may miss before the link counts as lost
-MISSED_HEARTBEATS = 3
 #: how long a socketcand endpoint probe may take [s]
 PROBE_TIMEOUT_S = 0.2
 
@@ -58,6 +57,8 @@ def open_bus(bus: CanBus) -> can.BusABC | None:
 class CanArm(RemoteArm):
     """The Arm interface over CAN (config: ``config/robots/can.yaml``)."""
 
+    state_seq_modulo = 1 << CAN_SEQ_BITS
+
     def __init__(self, config: ArmConfig, camera_factory: Callable[[Any], Any] | None = None):
         super().__init__(config)
         require(config, "can", "heartbeat_period_s")
@@ -72,6 +73,7 @@ class CanArm(RemoteArm):
         self._reader: threading.Thread | None = None
         self._closing = threading.Event()
         self._last_heartbeat_s = -float("inf")
+        self._arm_heartbeat_counter: int | None = None
         self._heartbeats_sent = 0
 
     def connect(self) -> None:
@@ -132,6 +134,7 @@ class CanArm(RemoteArm):
             self._estop_seen = True
         elif isinstance(decoded, Heartbeat) and decoded.from_arm:
             self._last_heartbeat_s = time.monotonic()
+            self._arm_heartbeat_counter = decoded.counter
         elif group is not None:
             self._on_state(group.joints_rad, group.gripper, group.seq, group.flags, 0)
 
@@ -178,9 +181,25 @@ class CanArm(RemoteArm):
         sent = np.rint(targets / JOINT_LSB_RAD) * JOINT_LSB_RAD
         return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq)
 
+    @property
+    def host_lost(self) -> bool:
+        """Whether the arm's latest state says it lost this host's heartbeat (it holds until ENABLE(1))."""
+        return bool(self._arm_flags & StateFlag.HOST_LOST)
+
     def estop(self) -> None:
         self._estop_seen = True
         self._write([encode_estop_frame()])
+
+    def clear_arm_estop(self) -> None:
+        """Clear the arm's e-stop over CAN: ENABLE(0), ESTOP_CLEAR with the newest arm heartbeat counter,
+        ENABLE(1) (docs/protocol.md); the arm then holds until a fresh command. ArmError without a live link."""
+        counter = self._arm_heartbeat_counter
+        if not self.link_alive or counter is None:
+            raise ArmError(f"the e-stop can be cleared only while the arm's heartbeat arrives; {self._hint()}.")
+        if not self._write([encode_enable_frame(False), encode_estop_clear_frame(counter),
+                            encode_enable_frame(True)]):
+            raise ArmError(f"the CAN bus went away while clearing the e-stop; {self._hint()}.")
+        self.clear_estop()
 
     def control(self, name: str, message: dict[str, Any] | None = None) -> dict[str, Any]:
         """Query ``ctl/<name>`` over Zenoh (needs camera.source: zenoh); returns the arm's JSON reply."""

@@ -22,6 +22,7 @@ class CanId(enum.IntEnum):
     """Standard (11-bit) identifiers; config/can/hypergoal.dbc has one message per entry, same name and ID."""
 
     ESTOP = 0x010            # any node -> all; honoured whatever its data
+    ESTOP_CLEAR = 0x011      # host -> arm: uint16 counter of a recent arm heartbeat; step 2 of clearing an e-stop
     ENABLE = 0x020           # host -> arm: byte 0 = 1 enable, 0 disable (hold position)
     CMD_JOINTS_1_2 = 0x101   # host -> arm: joint targets, int32 [µrad] each
     CMD_JOINTS_3_4 = 0x102
@@ -42,9 +43,12 @@ CAN_MAX_JOINTS = 8
 JOINT_LSB_RAD = 1e-6     # one int32 step of a joint value [rad]
 GRIPPER_LSB = 1e-6       # one int32 step of the gripper opening fraction
 CAN_SEQ_BITS = 16
+#: heartbeats either side may miss before it counts the other as lost (the host: the link; the arm: the host)
+MISSED_HEARTBEATS = 3
 _PAIR = struct.Struct("<ii")
 _GRIPPER = struct.Struct("<iHBx")      # value, seq, flags
 _HEARTBEAT = struct.Struct("<BBH4x")   # version, flags, counter
+_ESTOP_CLEAR = struct.Struct("<H6x")   # the arm heartbeat counter the sender saw last
 _INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
 _CMD_PAIRS = (CanId.CMD_JOINTS_1_2, CanId.CMD_JOINTS_3_4, CanId.CMD_JOINTS_5_6, CanId.CMD_JOINTS_7_8)
 _FB_PAIRS = (CanId.FB_JOINTS_1_2, CanId.FB_JOINTS_3_4, CanId.FB_JOINTS_5_6, CanId.FB_JOINTS_7_8)
@@ -100,13 +104,20 @@ class Estop:
 
 
 @dataclass(frozen=True)
+class EstopClear:
+    """Step 2 of clearing an e-stop: ``counter`` of an arm heartbeat the sender received recently."""
+
+    counter: int
+
+
+@dataclass(frozen=True)
 class Enable:
     """Enable (True) or disable (False, the arm holds position) the arm."""
 
     enabled: bool
 
 
-CanMessage = JointPair | GripperFrame | Heartbeat | Estop | Enable
+CanMessage = JointPair | GripperFrame | Heartbeat | Estop | EstopClear | Enable
 Frame = tuple[int, bytes]
 
 _PAIR_INDEX = {can_id: (group, i) for group in Group for i, can_id in enumerate(group.pair_ids)}
@@ -139,6 +150,10 @@ def encode_estop_frame() -> Frame:
     return int(CanId.ESTOP), bytes([1]) + bytes(CAN_DLC - 1)
 
 
+def encode_estop_clear_frame(arm_heartbeat_counter: int) -> Frame:
+    return int(CanId.ESTOP_CLEAR), _ESTOP_CLEAR.pack(arm_heartbeat_counter % (1 << 16))
+
+
 def encode_enable_frame(enabled: bool) -> Frame:
     return int(CanId.ENABLE), bytes([1 if enabled else 0]) + bytes(CAN_DLC - 1)
 
@@ -168,6 +183,8 @@ def decode_frame(can_id: int, data: bytes, *, extended: bool = False) -> CanMess
         if data[0] not in (0, 1):
             raise WireError("value", f"ENABLE byte 0 must be 0 or 1, got {data[0]}.")
         return Enable(bool(data[0]))
+    if can_id == CanId.ESTOP_CLEAR:
+        return EstopClear(_ESTOP_CLEAR.unpack(data)[0])
     version, flags, counter = _HEARTBEAT.unpack(data)
     return Heartbeat(can_id == CanId.HEARTBEAT_ARM, version, flags, counter)
 

@@ -58,6 +58,7 @@ class StateFlag(enum.IntFlag):
     HOLDING = 2    # the arm holds position (no fresh command: watchdog, disabled or e-stopped)
     SIMULATED = 4  # the sender is a simulator; SUCCESS is meaningful
     SUCCESS = 8    # the simulated task reports success
+    HOST_LOST = 16  # CAN: the arm lost the host's heartbeat; it holds and ignores commands until ENABLE(1)
 
 
 @dataclass(frozen=True)

@@ -65,8 +65,11 @@ class Bridge:
             if bus.interface != "socketcand":
                 raise ConfigError(f"the bridge serves a socketcand endpoint; set can.interface: socketcand in "
                                   f"{config.path} (got {bus.interface}).")
+            if bus.max_connections is None:
+                raise ConfigError(f"the bridge's socketcand endpoint needs can.max_connections in {config.path}; "
+                                  f"see config/robots/can.yaml.")
             self.can = CanNode(bus.host, bus.port, bus.channel, config.robot.n_joints, self.gate,
-                               config.heartbeat_period_s, self.drops, log.info).start()
+                               config.heartbeat_period_s, self.drops, log.info, bus.max_connections).start()
         from hypergoal.sim_bridge.zenoh_node import ZenohNode
 
         try:
@@ -101,6 +104,8 @@ class Bridge:
     def stats(self, parameters: dict[str, str]) -> dict[str, Any]:
         stats = {**self.gate.stats(), "ticks": self.ticks, "overruns": self.overruns, "dropped": self.drops.as_dict(),
                  "task": self.scene[0], "difficulty": self.scene[1], "seed": self.scene[2]}
+        if self.can is not None:
+            stats["can"] = self.can.stats()
         if "arrivals" in parameters:
             stats["arrivals"] = list(self.gate.arrivals)
         return stats

@@ -83,6 +83,17 @@ class CommandGate:
             self.estopped = True
             self._newest = None
 
+    def clear_estop(self, origin: str) -> bool:
+        """Clear the e-stop of a disabled arm (it keeps holding until enabled and commanded); False, and nothing
+        changes, while it is enabled or not e-stopped."""
+        with self._lock:
+            if not self.estopped or self.enabled:
+                return False
+            self.estopped = False
+            self._newest = None
+            self.events.append(f"e-stop cleared by {origin}: holding position until enabled")
+            return True
+
     def set_enabled(self, enabled: bool, origin: str) -> None:
         """Disabled: hold and ignore commands until enabled again."""
         with self._lock:

@@ -2,16 +2,24 @@
 interface connects to the simulated arm as it would to a real bus through socketcand.
 
 Per connection: the server greets ``< hi >``; ``< open CHANNEL >`` -> ``< ok >``; ``< rawmode >`` -> ``< ok >``;
-then ``< send ID LEN B0 B1 ... >`` puts a frame on the bus and the server writes every frame other nodes put on it
-as ``< frame ID SEC.USEC HEXDATA >``. python-can reads each handshake reply with a single ``recv``, so frames are
-written to a connection only once it has sent its first raw-mode message (CanArm sends its heartbeat).
-Like a real bus, a frame from one connection reaches all others. Malformed input is counted and ignored; a
-connection that stops reading for SEND_TIMEOUT_S is closed.
+then ``< send ID LEN B0 B1 ... >`` puts a frame on the bus and the server writes every frame on the bus as
+``< frame ID SEC.USEC HEXDATA >``: the arm's and every other connection's, never a connection's own (as a SocketCAN
+socket without CAN_RAW_RECV_OWN_MSGS). python-can reads each handshake reply with a single ``recv``, so a frame
+written right behind the last ``< ok >`` would break its handshake: frames reach a connection once it has sent a
+raw-mode message (its handshake is then read) or FIRST_FRAME_DELAY_S after that ``< ok >``, whichever comes first,
+so a client that only listens (a logger, ``candump``) gets every frame from then on.
+
+At most ``max_connections`` connections are served, one thread each; one more is answered
+``< error ... >``, closed and counted (``socketcand_refused``) by the accept thread, and a connection that has not
+reached raw mode within HANDSHAKE_TIMEOUT_S is closed (``socketcand_handshake_timeout``), so idle connections
+cannot hold the slots. Malformed input is counted and ignored; a connection that stops reading for
+SEND_TIMEOUT_S is closed.
 """
 
 from __future__ import annotations
 
 import itertools
+import select
 import socket
 import struct
 import threading
@@ -28,6 +36,10 @@ MAX_MESSAGE_BYTES = 256
 SEND_TIMEOUT_S = 0.02
 #: the accept thread checks for close() this often [s]
 ACCEPT_POLL_S = 0.2
+#: a connection that only listens gets frames from this long after its rawmode ``< ok >`` [s]
+FIRST_FRAME_DELAY_S = 0.5
+#: a connection must reach raw mode this soon after it was accepted, or it is closed [s]
+HANDSHAKE_TIMEOUT_S = 2.0
 MAX_STANDARD_ID, MAX_EXTENDED_ID = 0x7FF, 0x1FFFFFFF
 
 FrameHandler = Callable[[int, int, bytes, bool], None]   # (connection id, CAN id, data, extended)
@@ -78,9 +90,13 @@ class _Connection:
     def __init__(self, conn_id: int, sock: socket.socket):
         self.conn_id = conn_id
         self.sock = sock
-        self.raw = False
-        self.armed = False    # has spoken in raw mode: frames may be written to it
+        self.raw_since_s: float | None = None   # when the rawmode ``< ok >`` was written [s, monotonic]
+        self.spoke = False                      # has sent a raw-mode message: its handshake has been read
         self.lock = threading.Lock()
+
+    def receives(self, now_s: float) -> bool:
+        """Whether frames may be written to it now (see the module docstring)."""
+        return self.spoke or (self.raw_since_s is not None and now_s - self.raw_since_s >= FIRST_FRAME_DELAY_S)
 
     def write(self, data: bytes) -> bool:
         with self.lock:
@@ -92,11 +108,17 @@ class _Connection:
 
 
 class SocketcandServer:
-    """The bus on ``host:port`` with one ``channel``; ``on_frame`` gets every frame a client puts on it."""
+    """The bus on ``host:port`` with one ``channel``, serving at most ``max_connections`` clients; ``on_frame``
+    gets every frame a client puts on it."""
 
     def __init__(self, host: str, port: int, channel: str, on_frame: FrameHandler, drops: DropCounter,
-                 on_close: Callable[[int], None] = lambda conn_id: None):
+                 max_connections: int, on_close: Callable[[int], None] = lambda conn_id: None):
+        if max_connections < 1:
+            raise HypergoalError(f"a socketcand bus needs max_connections of at least 1, got {max_connections}; "
+                                 f"set can.max_connections in the arm config.")
         self.host, self.port, self.channel = host, port, channel
+        self.max_connections = max_connections
+        self.refused = 0
         self._on_frame, self._on_close, self._drops = on_frame, on_close, drops
         self._connections: dict[int, _Connection] = {}
         self._lock = threading.Lock()
@@ -130,19 +152,41 @@ class SocketcandServer:
                 return
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack("ll", 0, int(SEND_TIMEOUT_S * 1e6)))
-            conn = _Connection(next(self._ids), sock)
             with self._lock:
-                self._connections[conn.conn_id] = conn
+                full = len(self._connections) >= self.max_connections
+                conn = None if full else _Connection(next(self._ids), sock)
+                if conn is not None:
+                    self._connections[conn.conn_id] = conn
+            if conn is None:
+                self._refuse(sock)
+                continue
             threading.Thread(target=self._serve, args=(conn,), name=f"socketcand-{conn.conn_id}",
                              daemon=True).start()
+
+    def _refuse(self, sock: socket.socket) -> None:
+        self.refused += 1
+        self._drops.count("socketcand_refused")
+        try:
+            sock.sendall(f"< error the bus serves {self.max_connections} connections and all are in use; close "
+                         f"one or raise can.max_connections >".encode())
+            sock.shutdown(socket.SHUT_RDWR)
+        except OSError:
+            pass
+        sock.close()
 
     def _serve(self, conn: _Connection) -> None:
         buffer = bytearray()
         opened = False
+        handshake_deadline_s = time.monotonic() + HANDSHAKE_TIMEOUT_S
         try:
             if not conn.write(b"< hi >"):
                 return
             while True:
+                if conn.raw_since_s is None:
+                    wait_s = max(0.0, handshake_deadline_s - time.monotonic())
+                    if not select.select([conn.sock], [], [], wait_s)[0]:
+                        self._drops.count("socketcand_handshake_timeout")
+                        return
                 chunk = conn.sock.recv(4096)
                 if not chunk:
                     return
@@ -152,18 +196,18 @@ class SocketcandServer:
                 for message in split_messages(buffer, self._drops):
                     words = message.split()
                     command, args = (words[0], words[1:]) if words else ("", [])
-                    if conn.raw:
-                        conn.armed = True
+                    if conn.raw_since_s is not None:
+                        conn.spoke = True
                         self._raw_message(conn, command, args)
                     elif not opened and command == "open":
                         opened = args == [self.channel]
                         conn.write(b"< ok >" if opened else b"< error could not open bus >")
                     elif opened and command == "rawmode":
-                        conn.raw = True
                         conn.write(b"< ok >")
+                        conn.raw_since_s = time.monotonic()
                     else:
                         self._drops.count("socketcand_command")
-        except OSError:
+        except (OSError, ValueError):  # ValueError: select on a socket close() has just closed
             return
         finally:
             self._drop(conn)
@@ -184,11 +228,12 @@ class SocketcandServer:
         self._on_frame(conn.conn_id, can_id, data, extended)
 
     def broadcast(self, frames: list[tuple[int, bytes]], *, extended: bool = False, exclude: int | None = None) -> None:
-        """Write ``frames`` to every armed connection but ``exclude``, one write per connection."""
+        """Write ``frames`` to every connection that receives frames but ``exclude``, one write per connection."""
         stamp_s = time.time()
         text = b"".join(format_frame(can_id, data, extended, stamp_s) for can_id, data in frames)
+        now_s = time.monotonic()
         with self._lock:
-            targets = [c for c in self._connections.values() if c.armed and c.conn_id != exclude]
+            targets = [c for c in self._connections.values() if c.receives(now_s) and c.conn_id != exclude]
         for conn in targets:
             if not conn.write(text):
                 self._drop(conn)

@@ -196,7 +196,7 @@ def test_can_decoder_reads_what_cantools_encodes(joints, gripper, seq):
 def test_heartbeat_and_control_frames_decode_as_cantools_reads_them():
     can_id, data = cw.encode_heartbeat_frame(True, 70000, flags=w.StateFlag.ESTOPPED | w.StateFlag.SIMULATED)
     assert DBC.decode_message(can_id, data) == {"protocol_version": 1, "estopped": 1, "holding": 0, "simulated": 1,
-                                                "success": 0, "counter": 70000 % 2**16}
+                                                "success": 0, "host_lost": 0, "counter": 70000 % 2**16}
     assert cw.decode_frame(can_id, data) == cw.Heartbeat(True, 1, 5, 70000 % 2**16)
     assert DBC.decode_message(*cw.encode_enable_frame(False)) == {"enable": 0}
     assert DBC.decode_message(*cw.encode_estop_frame()) == {"estop": 1}

@@ -17,6 +17,7 @@ can:
   channel: can0
   host: 127.0.0.1           # socketcand only: where the bridge serves the bus
   port: 29536
+  max_connections: 8        # socketcand only: clients the bridge serves at once; more are refused and counted
 zenoh:
   endpoint: tcp/127.0.0.1:7448
   retry_init_ms: 100
