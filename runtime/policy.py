@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import onnxruntime as ort
 
-from hypergoal.manifest import BundleError, Manifest, read_manifest
+from hypergoal.manifest import BundleError, Manifest, check_arm_fits, check_arm_info, read_manifest
 from hypergoal.robot import RobotDescription
 from hypergoal.runtime.sessions import DEFAULT_THREADS, open_session
 from hypergoal.runtime.target_mlp import TargetMLP
@@ -59,18 +59,18 @@ class Policy:
 
     def __init__(self, manifest: Manifest, threads: int = DEFAULT_THREADS):
         self.manifest = manifest
-        m = manifest.raw
+        m = manifest.doc
         self.variant = manifest.variant
         self.conditioning = manifest.conditioning
-        z_dim, e_dim, s_dim = manifest.latent_dim, int(m["proprio"]["embed_dim"]), int(m["proprio"]["dim"])
+        z_dim, e_dim, s_dim = manifest.latent_dim, m.proprio.embed_dim, m.proprio.dim
         self.chunk, self.action_dim = manifest.chunk, manifest.action_dim
         self.image_shape = manifest.image_shape
-        self.joints = len(m["robot"]["joint_names"])
+        self.joints = len(m.robot.joint_names)
         self.proprio_mean, self.proprio_std = manifest.vector("proprio", "mean"), manifest.vector("proprio", "std")
         self.action_mean, self.action_std = manifest.vector("action", "mean"), manifest.vector("action", "std")
-        self.ensemble_decay = float(m["action"]["ensemble_decay"])
-        self.epsilon = None if m["goal"]["epsilon"] is None else float(m["goal"]["epsilon"])
-        self.goal_hold_ticks = int(m["goal"]["hold_ticks"])
+        self.ensemble_decay = m.action.ensemble_decay
+        self.epsilon = m.goal.epsilon
+        self.goal_hold_ticks = m.goal.hold_ticks
 
         f32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731
         self._image = np.zeros((1, *self.image_shape), np.uint8)
@@ -115,19 +115,22 @@ class Policy:
         self.reset()
 
     @classmethod
-    def from_bundle(cls, folder: Path | str, threads: int = DEFAULT_THREADS) -> Policy:
-        """Verify the manifest and every file's sha256, then open the sessions (``threads`` intra-op threads)."""
-        return cls(read_manifest(folder), threads)
+    def from_bundle(cls, folder: Path | str, threads: int = DEFAULT_THREADS, *,
+                    trusted_key: Path | str | None = None) -> Policy:
+        """Verify the bundle (every file's sha256, manifest included; with ``trusted_key``, a PEM Ed25519 public
+        key, also its signature), validate the manifest, then open the sessions (``threads`` intra-op threads)."""
+        return cls(read_manifest(folder, trusted_key=trusted_key), threads)
 
     def check_arm(self, robot: RobotDescription) -> None:
-        """Refuse an arm whose joints are not the ones this bundle was exported for."""
-        names = tuple(self.manifest.raw["robot"]["joint_names"])
-        if len(names) != robot.n_joints:
-            raise BundleError(f"the bundle drives {len(names)} joints but the {robot.name} arm has "
-                              f"{robot.n_joints}; use a bundle exported for this arm.")
-        if names != robot.joint_names:
-            raise BundleError(f"the bundle's joints {list(names)} are not the {robot.name} arm's "
-                              f"{list(robot.joint_names)}; use a bundle exported for this arm.")
+        """Refuse an arm whose joints or joint limits are not the ones this bundle was exported for."""
+        check_arm_fits(self.manifest.doc, robot.joint_names, robot.joint_lower_rad, robot.joint_upper_rad,
+                       f"the {robot.name} arm's robot description")
+
+    def check_arm_info(self, info: dict | None, rate_hz: float) -> None:
+        """Refuse an arm whose ``ctl/info`` (read at connect; None for an arm that has none) reports other joints or
+        joint limits than the bundle's, or a control rate below ``rate_hz``, the rate this run commands at."""
+        if info is not None:
+            check_arm_info(self.manifest.doc, info, rate_hz)
 
     def check_image(self, image: np.ndarray, what: str) -> None:
         if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.shape == self.image_shape):

@@ -7,11 +7,11 @@ import sys
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from hypergoal.export.bundle import export_bundle
 from hypergoal.evaluation.evaluate import Rollout, evaluate, goal_stop_tick, scene_offsets_m, summarise
 from hypergoal.runtime.policy import Policy
+from tests.bundle_edit import force_epsilon
 from tests.export_fixtures import make_checkpoint
 
 
@@ -49,9 +49,7 @@ def test_goal_detection_counts_against_the_simulator(bundle, tmp_path):
     copy = tmp_path / "b"
     import shutil
     shutil.copytree(bundle, copy)
-    manifest = yaml.safe_load((copy / "manifest.yaml").read_text())
-    manifest["goal"]["epsilon"] = 1e9  # "done" at once: auto success everywhere, the sim disagrees
-    (copy / "manifest.yaml").write_text(yaml.safe_dump(manifest))
+    force_epsilon(copy, 1e9)  # "done" at once: auto success everywhere, the sim disagrees
     proc = _eval(copy, tmp_path / "r" / "report.json", "--perturb", "camera")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout.strip().splitlines()[-1])

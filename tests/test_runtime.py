@@ -15,10 +15,10 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from hypergoal.export.bundle import export_bundle
 from hypergoal.manifest import BundleError, read_manifest
+from tests.bundle_edit import edit_manifest, force_epsilon
 from hypergoal.robot import load_robot
 from hypergoal.runtime.loop import ControlLoop, LoopConfig
 from hypergoal.runtime.policy import GoalImageError, Policy
@@ -283,9 +283,7 @@ def test_run_on_the_embedded_sim_times_out_with_exit_3_and_records(tiny, goal_pn
 
 def test_goal_is_reached_after_the_distance_stays_below_epsilon_for_hold_ticks(tiny, goal_png, tmp_path):
     copy = _copy(tiny["goal"][1], tmp_path)
-    manifest = yaml.safe_load((copy / "manifest.yaml").read_text())
-    manifest["goal"].update(epsilon=1e9, hold_ticks=4)  # every tick is below: done after exactly 4 ticks
-    (copy / "manifest.yaml").write_text(yaml.safe_dump(manifest))
+    force_epsilon(copy, 1e9, hold_ticks=4)  # every tick is below: done after exactly 4 ticks
     proc = _run("--goal", goal_png, "--bundle", copy, "--fast", "--json")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -370,12 +368,16 @@ def test_bundle_with_a_missing_file_or_changed_byte(tiny, goal_png, tmp_path):
 
 def test_bundle_of_another_format_version_or_another_arm(tiny, goal_png, tmp_path):
     copy = _copy(tiny["goal"][1], tmp_path)
-    manifest = yaml.safe_load((copy / "manifest.yaml").read_text())
-    (copy / "manifest.yaml").write_text(yaml.safe_dump({**manifest, "format_version": 99}))
+    edit_manifest(copy, lambda m: {**m, "format_version": 99})
     _assert_bad(_run("--goal", goal_png, "--bundle", copy), "format version 99")
-    six = {**manifest["robot"], "joint_names": manifest["robot"]["joint_names"][:6]}
-    (copy / "manifest.yaml").write_text(yaml.safe_dump({**manifest, "robot": six}))
-    _assert_bad(_run("--goal", goal_png, "--bundle", copy), "drives 6 joints but the panda arm has 7")
+    edit_manifest(copy, lambda m: {**m, "format_version": 2})
+    edit_manifest(copy, lambda m: m["robot"]["joint_names"].__setitem__(6, "wrist"))
+    _assert_bad(_run("--goal", goal_png, "--bundle", copy), "the bundle drives the joints ['joint1', 'joint2', "
+                "'joint3', 'joint4', 'joint5', 'joint6', 'wrist'] but the panda arm's robot description has")
+    edit_manifest(copy, lambda m: m["robot"]["joint_names"].__setitem__(6, "joint7"))
+    edit_manifest(copy, lambda m: m["robot"]["joint_upper_rad"].__setitem__(3, -0.5))
+    _assert_bad(_run("--goal", goal_png, "--bundle", copy), "the bundle's joint4 range [-3.0718, -0.5000] rad is "
+                "not the one the panda arm's robot description gives ([-3.0718, -0.0698] rad)")
 
 
 def test_without_bundle_or_scene_the_message_says_what_to_pass(goal_png, tmp_path):

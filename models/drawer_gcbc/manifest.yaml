@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: gcbc
 conditioning: none
 opset: 17
@@ -241,7 +241,3 @@ parity:
     joint_max_abs_rad: 0.0004766299680341035
     joint_median_abs_rad: 1.743413849908393e-05
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 7a2817a34a2bd10c13b25165a13e9d7ce228d1aea0f366a98c81516bc7a214e6
-  policy.onnx: 0dcb5cd9ef564463f3489350d8425511bd5df94749b2d26d37364006b7638413
-  proprio.onnx: 110aa4299fb41744296c8923c6238fc344a35670f9942dd91c8a026970eccd29

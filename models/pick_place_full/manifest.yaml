@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: full
 conditioning: per_step
 opset: 17
@@ -247,7 +247,3 @@ parity:
     joint_max_abs_rad: 0.00013401321484707296
     joint_median_abs_rad: 9.258981663151644e-06
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 5a6724eea4c09127dd6f7cdc54990f113b5142c32ba83e69dd7201b751fa5ca1
-  hypernet.onnx: 1af8f4d9b0734680e00a937bf0264dfdbd4d01c5a1a583cf8db3295a2719c2d5
-  proprio.onnx: 3af02d1fb4d71f0b560d04197b44d5a73af3f73819a7543576af3d66b149dba8

@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: gcbc
 conditioning: none
 opset: 17
@@ -242,7 +242,3 @@ parity:
     joint_max_abs_rad: 0.0001878244656836614
     joint_median_abs_rad: 1.1768293916247785e-05
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 6c31d31eef14d5e76d97d2c3d092b2398c6207ed28fcd09c11d0fd14e43d501e
-  policy.onnx: f7f0bca4ff6a37e23a98d9218bb46a6d9d72f546f0fd4658087f78964b217953
-  proprio.onnx: 7edbfa8576648f2ad8e53ecf912a82a3af38e95973d2af7bbb70b73a2015da84

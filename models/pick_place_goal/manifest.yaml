@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: goal
 conditioning: per_goal
 opset: 17
@@ -242,7 +242,3 @@ parity:
     joint_max_abs_rad: 0.00013296947872731835
     joint_median_abs_rad: 1.274340320378542e-05
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 54f0d8a427187c0f06d73c64090f62873aacefbcadceb29cd7e87bdaab299c13
-  hypernet_goal.onnx: aba1f7acdf0e9706ba4012c5a39adea1105f74ddabfaeccbf213cdf78b0dab62
-  proprio.onnx: ab6f64c2aa49341564cbe08ac6de073cf6eca12f62f292bbbfda9205f06a829d

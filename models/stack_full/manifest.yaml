@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: full
 conditioning: per_step
 opset: 17
@@ -247,7 +247,3 @@ parity:
     joint_max_abs_rad: 0.0001740941370371729
     joint_median_abs_rad: 8.341227839991916e-06
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 801970f368254550fa20b97411e3bfdbde05f8903b6a4eb114e6c5683f4e786d
-  hypernet.onnx: 8656081ee1dbf596408d1d7eb683838067b7e94677c0749022e8d14f2351941d
-  proprio.onnx: 2b071c58842c92659935e0e1cd6c0cfee6a20bb705b3de450dad62777f74906b

@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: gcbc
 conditioning: none
 opset: 17
@@ -241,7 +241,3 @@ parity:
     joint_max_abs_rad: 0.00011297198216198012
     joint_median_abs_rad: 7.164739145082422e-06
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 2422e2373cbb738f407fc39ebc0096b053813e95943ccd08fa9b83f5e1e7304b
-  policy.onnx: 18137a71e30144f544bf1549101036261f72a244b4bd1dfe41b7f501dc66cc29
-  proprio.onnx: 519c553bca8b406484b18b40d984eab8a644e83ab14908246fde4bd101cc4406

@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: full
 conditioning: per_step
 opset: 17
@@ -247,7 +247,3 @@ parity:
     joint_max_abs_rad: 0.00031566101824864745
     joint_median_abs_rad: 1.370844529446913e-05
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: f0e393dc0193f6d61aea5a3894d1e93ef13b73aeb762f1f99e448e66d222b004
-  hypernet.onnx: b33fee27e47c22bcefdd9086077f65b7c404912e1ba743bfb031d6002d6c587b
-  proprio.onnx: 45266f37bb68ae98f17ce7115854cd35bb761a5b43155fa04b57881dbd2fdeb8

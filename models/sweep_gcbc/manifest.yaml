@@ -1,5 +1,5 @@
 format: hypergoal-bundle
-format_version: 1
+format_version: 2
 variant: gcbc
 conditioning: none
 opset: 17
@@ -242,7 +242,3 @@ parity:
     joint_max_abs_rad: 0.0002470308099873364
     joint_median_abs_rad: 1.1829880349978339e-05
     limit_joint_max_abs_rad: 0.005
-files:
-  encoder.onnx: 3ecae566125b413ad4646e37ae9743a0891455d22cc5419322c63a16a0b6255a
-  policy.onnx: 692d59a79394d4824ed898887043f81c52093b5f6bfda00000849fff04e5d4ac
-  proprio.onnx: 94c723dd01cdf9e70f559e52581c7350b42d1d00c95af7a6ae5c7a5f444c5be7
