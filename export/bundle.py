@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from hypergoal.config import load_sim_config
+from hypergoal.digests import signing_key
 from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
 from hypergoal.export.graphs import FULL_PRECISION, build_graph
@@ -24,7 +25,7 @@ from hypergoal.export.heldout import load_held_out, training_env
 from hypergoal.export.onnx_io import (DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec,
                                      store_weights_fp16)
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
-                                VARIANT_GRAPHS, sha256_file, write_manifest)
+                                VARIANT_GRAPHS, BundleError, sha256_file, write_manifest)
 from hypergoal.robot import RobotDescription, load_robot
 from hypergoal.runtime.sessions import open_session
 from hypergoal.training.checkpoint import load_checkpoint
@@ -117,15 +118,37 @@ def _robot_section(robot: RobotDescription) -> dict:
             "joint_velocity_max_rad_s": robot.joint_velocity_max_rad_s.tolist(), "gripper_range": [0.0, 1.0]}
 
 
+def latent_distance_max(policy, latents: np.ndarray) -> float:
+    """An upper bound on the distance between two latents: the manifest's bound on epsilon when no calibration is at
+    hand (at or above it every frame would count as the goal).
+
+    The encoder ends in a LayerNorm (gain g): every latent is g * n + b with n of zero mean and unit variance over
+    its Z values, so ||n|| <= sqrt(Z) and two latents lie at most 2 sqrt(Z) max|g| apart. An encoder without that
+    final LayerNorm gets the largest distance between the rows of ``latents`` (N, Z) it produced at export.
+    """
+    norm = getattr(policy.encoder, "norm", None)
+    if isinstance(norm, torch.nn.LayerNorm):
+        gain = 1.0 if norm.weight is None else float(norm.weight.detach().abs().max())
+        return 2.0 * float(np.sqrt(norm.normalized_shape[-1])) * gain
+    z = latents.astype(np.float64)
+    squared = np.sum(z * z, axis=1)
+    gram = squared[:, None] + squared[None, :] - 2.0 * z @ z.T
+    return float(np.sqrt(max(float(gram.max()), 0.0)))
+
+
 def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, fp16: bool = False,
                   opset: int = DEFAULT_OPSET, force: bool = False, dynamo: bool = False, epsilon: float | None = None,
                   robot: str = "panda", int8_max_error_rad: float = INT8_MAX_JOINT_ERROR_RAD,
-                  log=print) -> ExportResult:
+                  sign_key: Path | str | None = None, log=print) -> ExportResult:
     """Export ``checkpoint`` to the bundle folder ``out`` (see the module docstring); raises on any failure.
     ``int8`` quantises the weights of :data:`SHRUNK_ROLES` dynamically, ``fp16`` stores them as float16 (about half
-    the file, computed in float32); either is refused when it moves the joint targets beyond its bound."""
+    the file, computed in float32); either is refused when it moves the joint targets beyond its bound.
+    ``sign_key`` (a PEM Ed25519 private key) signs the bundle's digest list (``hypergoal-run --trust``)."""
     start = time.monotonic()
     checkpoint, out = Path(checkpoint), Path(out)
+    sign_key = None if sign_key is None else Path(sign_key)
+    if sign_key is not None:
+        signing_key(sign_key)  # a missing or wrong key fails before the export's work, not after it
     if int8 and fp16:
         raise ExportError("--int8 and --fp16 are two ways to shrink the same weights; pass one of them.")
     _check_out(out, force)
@@ -236,12 +259,16 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             "goal": {"epsilon": eps, "metric": "euclidean", "hold_ticks": DEFAULT_GOAL_HOLD_TICKS,
                      "epsilon_source": ("--epsilon" if epsilon is not None else
                                         "held-out demos" if eps is not None else None),
-                     "calibration": calibration},
+                     "calibration": calibration,
+                     "latent_distance_max": latent_distance_max(policy, reference["latent"])},
             "robot": _robot_section(arm),
             "control": {"rate_hz": control_hz},
             "parity": report,
         }
-        write_manifest(staging, content)
+        try:
+            write_manifest(staging, content, sign_key=sign_key)
+        except BundleError as err:
+            raise ExportError(f"no bundle was written: {err}") from None
         if out.exists():
             shutil.rmtree(out)
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """hypergoal-export: a checkpoint becomes an ONNX bundle the torch-free runtime can run.
 
-    hypergoal-export run/model.pt --out bundle/ [--int8 | --fp16] [--opset N] [--force]
+    hypergoal-export run/model.pt --out bundle/ [--int8 | --fp16] [--opset N] [--force] [--sign KEY]
 
 Exit codes: 0 exported, 1 bad input or a failed check (nothing written), 2 usage.
 """
@@ -31,11 +31,14 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--robot", default="panda", help="robot description in config/robots/")
     p.add_argument("--dynamo", action="store_true", help="use torch's torch.export-based ONNX exporter")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    p.add_argument("--sign", default=None, metavar="KEY",
+                   help="sign the bundle's digest list with this Ed25519 private key (PEM; hypergoal-run --trust "
+                        "checks it; needs the trust extra)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     result = export_bundle(args.checkpoint, args.out, int8=args.int8, fp16=args.fp16, opset=args.opset,
                            force=args.force, dynamo=args.dynamo, epsilon=args.epsilon, robot=args.robot,
-                           int8_max_error_rad=args.int8_max_error_rad)
+                           int8_max_error_rad=args.int8_max_error_rad, sign_key=args.sign)
     size = sum(result.files.values())
     lines = [f"{result.variant} bundle in {result.out}: {', '.join(result.files)} ({size / 1e6:.1f} MB) "
              f"in {result.seconds:.1f} s"]

@@ -14,7 +14,7 @@ import yaml
 from hypergoal.export.bundle import export_bundle
 from hypergoal.export.calibrate import SETTLE_TOLERANCE_RAD, choose_epsilon, demo_labels
 from hypergoal.export.heldout import HeldOutDemo, spread
-from hypergoal.manifest import VARIANT_GRAPHS, BundleError, read_manifest, sha256_file
+from hypergoal.manifest import FORMAT_VERSION, VARIANT_GRAPHS, BundleError, read_manifest, sha256_file
 from hypergoal.runtime.sessions import open_session
 from hypergoal.theta import mlp_forward
 from hypergoal.training.config import TrainConfig
@@ -61,7 +61,7 @@ def test_bundle_graphs_pass_the_checker_and_carry_metadata(bundles, variant):
         onnx.checker.check_model(model, full_check=True)
         meta = {p.key: p.value for p in model.metadata_props}
         assert meta["hypergoal.role"] == role and meta["hypergoal.variant"] == variant
-        assert meta["hypergoal.format_version"] == "1"
+        assert meta["hypergoal.format_version"] == str(FORMAT_VERSION)
         assert all(spec["shape"][0] == "batch" for spec in graph["inputs"].values())
     assert result.parity["fp32"]["action_norm_max_abs"] <= 1e-4
 
@@ -107,7 +107,9 @@ def test_g_variant_graph_takes_only_the_goal(bundles):
 def test_manifest_hashes_match_and_describe_the_model(bundles):
     ckpt, folder, _ = bundles["full"]
     raw = read_manifest(folder).raw
-    for name, digest in raw["files"].items():
+    listed = dict(reversed(line.split("  ")) for line in (folder / "SHA256SUMS").read_text().splitlines())
+    assert set(listed) == {p.name for p in folder.iterdir()} - {"SHA256SUMS"}  # the manifest is covered too
+    for name, digest in listed.items():
         assert sha256_file(folder / name) == digest
     assert raw["checkpoint"]["sha256"] == sha256_file(ckpt)
     cfg, policy, stats = _torch_policy(ckpt)
