@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,7 +11,9 @@ import numpy as np
 import yaml
 
 import hypergoal
-from hypergoal.errors import HypergoalError, UsageError
+from hypergoal.errors import UsageError
+from hypergoal.goal_scene import GoalInputError, read_goal_scene
+from hypergoal.manifest import IMAGE_SIDE_MAX_PX
 
 #: models/index.yaml maps task -> variant -> bundle folder (relative to models/); a task's first entry is its default
 MODELS_INDEX = "index.yaml"
@@ -20,23 +21,59 @@ MODELS_INDEX = "index.yaml"
 PACKAGE_DATA_DIR = Path(hypergoal.__file__).resolve().parent
 
 
-class GoalInputError(HypergoalError):
-    """The goal image or its scene file is missing or unreadable (exit code 1)."""
+#: a goal image may be at most this many pixels on a side; its header is read before anything is decoded
+GOAL_IMAGE_SIDE_MAX_PX = IMAGE_SIDE_MAX_PX
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
 
 
 @dataclass(frozen=True)
 class Goal:
-    """The goal image (H, W, 3) uint8 RGB and, when a goal.json sits next to it, the scene it shows."""
+    """The goal image (H, W, 3) uint8 RGB and, when a goal.json sits next to it, the scene it shows (task,
+    difficulty, seed as validated by :class:`hypergoal.goal_scene.GoalScene`)."""
 
     image: np.ndarray
     scene: dict | None
 
 
+def image_header_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) [px] from a PNG or JPEG file's header, without decoding it; None for any other file."""
+    with open(path, "rb") as f:
+        head = f.read(24)
+        if head.startswith(_PNG_SIGNATURE) and head[12:16] == b"IHDR":
+            return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+        if not head.startswith(b"\xff\xd8"):
+            return None
+        f.seek(2)
+        while True:  # JPEG: walk the marker segments to the first start-of-frame
+            marker = f.read(2)
+            if len(marker) < 2 or marker[0] != 0xFF:
+                return None
+            if marker[1] in (0x01, *range(0xD0, 0xD8)):
+                continue
+            length = f.read(2)
+            if len(length) < 2:
+                return None
+            if marker[1] in _JPEG_SOF:
+                frame = f.read(5)
+                return (int.from_bytes(frame[3:5], "big"), int.from_bytes(frame[1:3], "big")) if len(frame) == 5 \
+                    else None
+            f.seek(int.from_bytes(length, "big") - 2, 1)
+
+
 def load_goal(path: Path | str) -> Goal:
-    """Read a goal PNG (any 8-bit RGB image file) and the ``goal.json`` written next to it by hypergoal-sim goal."""
+    """Read a goal PNG or JPEG (8-bit RGB) and the ``goal.json`` written next to it by hypergoal-sim goal. The
+    image's size is read from its header and refused above :data:`GOAL_IMAGE_SIDE_MAX_PX` before it is decoded."""
     path = find_goal(path)
     if not path.is_file():
         raise GoalInputError(f"no goal image at {path}; make one with `hypergoal-sim goal` or give its path.")
+    size = image_header_size(path)
+    if size is None:
+        raise GoalInputError(f"{path} is not a PNG or JPEG image; give the goal image as PNG (hypergoal-sim goal "
+                             f"writes one) or JPEG.")
+    if not (1 <= min(size) and max(size) <= GOAL_IMAGE_SIDE_MAX_PX):
+        raise GoalInputError(f"{path} is {size[0]}x{size[1]} px, beyond the {GOAL_IMAGE_SIDE_MAX_PX} px a side a "
+                             f"goal image may have; give a frame of the arm's camera (it was not decoded).")
     raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if raw is None:
         raise GoalInputError(f"{path} is not a readable image; give a PNG or JPEG goal image.")
@@ -48,16 +85,7 @@ def load_goal(path: Path | str) -> Goal:
                              f"camera's (it is rejected, not converted).")
     image = cv2.cvtColor(raw, cv2.COLOR_BGR2RGB)
     scene_path = path.with_suffix(".json")
-    scene = None
-    if scene_path.is_file():
-        try:
-            scene = json.loads(scene_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise GoalInputError(f"{scene_path} is not valid JSON ({err.msg if hasattr(err, 'msg') else err}); "
-                                 f"write it again with `hypergoal-sim goal`.") from err
-        if not isinstance(scene, dict) or not {"task", "difficulty", "seed"} <= set(scene):
-            raise GoalInputError(f"{scene_path} lacks task, difficulty or seed; write it again with "
-                                 f"`hypergoal-sim goal`.")
+    scene = read_goal_scene(scene_path).as_dict() if scene_path.is_file() else None
     return Goal(image, scene)
 
 
