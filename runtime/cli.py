@@ -73,6 +73,9 @@ def _main(argv: list[str] | None) -> int:
     p = argparse.ArgumentParser(prog="hypergoal-run", description=__doc__.splitlines()[0])
     p.add_argument("--goal", required=True, help="goal image (PNG) as the arm's camera would see the goal")
     p.add_argument("--bundle", help="bundle folder from hypergoal-export (default: the one shipped for the task)")
+    p.add_argument("--trust", default=None, metavar="PUB",
+                   help="run only a bundle signed with the Ed25519 key whose public half (PEM) is PUB "
+                        "(hypergoal-export --sign; docs/bundle.md); needs the trust extra")
     p.add_argument("--robot", default="sim", help="sim (in-process MuJoCo arm), zenoh, can, or a config/robots YAML")
     p.add_argument("--robot-id", default=None, help="robot id on the wire (default from the robot config)")
     p.add_argument("--variant", choices=tuple(VARIANT_GRAPHS), default=None,
@@ -98,7 +101,7 @@ def _main(argv: list[str] | None) -> int:
     goal = load_goal(args.goal)
     task = args.task or (goal.scene or {}).get("task")
     bundle = args.bundle or default_bundle(task, args.variant)
-    policy = Policy.from_bundle(bundle, threads=args.threads)
+    policy = Policy.from_bundle(bundle, threads=args.threads, trusted_key=args.trust)
     check_variant(args.variant, policy.variant, bundle)
     policy.check_image(goal.image, f"goal image {args.goal}")
     cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
@@ -112,6 +115,8 @@ def _main(argv: list[str] | None) -> int:
                "epsilon": cfg.epsilon}
     try:
         with arm:
+            arm.wait_ready(cfg.ready_timeout_s)
+            policy.check_arm_info(getattr(arm, "info", None), cfg.rate_hz)  # the arm's own joint limits and rate
             if args.record:
                 recorder = Recorder(args.record, policy.image_shape, list(arm.robot.joint_names), cfg.epsilon,
                                     cfg.rate_hz)
