@@ -187,11 +187,12 @@ def send_frames(bus: can.BusABC, frames) -> None:
 
 
 # -- a passive listener ------------------------------------------------------------------------------------------------
-def test_a_receive_only_listener_gets_every_frame_on_the_bus(bridge, config, session):
+def test_a_receive_only_listener_gets_every_frame_on_the_bus(bridge, config, session, tmp_path):
+    errors = (tmp_path / "listener.err").open("w+")   # python-can logs partial reads: never a pipe that can fill
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, config.can.host, str(config.can.port), str(MARKS),
-                                 str(MARK_ID)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                 str(MARK_ID)], stdout=subprocess.PIPE, stderr=errors, text=True)
     try:
-        assert listener.stdout.readline().strip() == "ready", listener.stderr.read()  # it has sent nothing
+        assert listener.stdout.readline().strip() == "ready", errors.read()  # it has sent nothing
         before = stats(session, config)["dropped"].get("unknown_id", 0)
         sender = open_bus(config)
         try:
@@ -204,9 +205,10 @@ def test_a_receive_only_listener_gets_every_frame_on_the_bus(bridge, config, ses
                 own.append(msg.arbitration_id)
         finally:
             sender.shutdown()
-        assert listener.wait(WAIT_S) == 0, listener.stderr.read()
+        assert listener.wait(WAIT_S) == 0, errors.read()
     finally:
         listener.kill()
+        errors.close()
     assert seen["marks"] == list(range(MARKS))   # every frame another client sent, in order
     seqs, beats = seen["feedback_seqs"], seen["heartbeats"]
     assert len(seqs) >= 40 and all((b - a) % 65536 == 1 for a, b in zip(seqs, seqs[1:]))  # every feedback tick
@@ -278,10 +280,11 @@ def test_a_connection_that_never_reaches_raw_mode_is_closed(bridge, config, sess
 class Host:
     """The HOST script in its own process."""
 
-    def __init__(self, config):
+    def __init__(self, config, errors_path):
+        self.errors = errors_path.open("w+")   # python-can logs partial reads: never a pipe that can fill
         self.proc = subprocess.Popen([sys.executable, "-c", HOST, config.can.host, str(config.can.port)],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert self.proc.stdout.readline().strip() == "up", self.proc.stderr.read()
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.errors, text=True)
+        assert self.proc.stdout.readline().strip() == "up", self.errors.read()
 
     def tell(self, line: str) -> None:
         self.proc.stdin.write(line + "\n")
@@ -291,10 +294,12 @@ class Host:
     def close(self) -> None:
         self.proc.stdin.close()
         self.proc.wait(WAIT_S)
+        self.errors.close()
 
 
-def test_the_arm_holds_when_host_heartbeats_stop_until_heartbeat_and_enable_return(bridge, config, session, watcher):
-    host = Host(config)
+def test_the_arm_holds_when_host_heartbeats_stop_until_heartbeat_and_enable_return(bridge, config, session, watcher,
+                                                                                  tmp_path):
+    host = Host(config, tmp_path / "host.err")
     try:
         host.tell("target 0.3")
         wait_for(lambda: watcher.joint1() > 0.1 and not watcher.flags() & StateFlag.HOLDING, "joint1 following")
