@@ -10,6 +10,7 @@ frames; :meth:`CanArm.clear_arm_estop` sends the frame sequence that clears an e
 
 from __future__ import annotations
 
+import logging
 import socket
 import threading
 import time
@@ -32,6 +33,14 @@ from hypergoal.wire import StateFlag, WireError, ZenohKeys
 
 #: how long a socketcand endpoint probe may take [s]
 PROBE_TIMEOUT_S = 0.2
+
+
+def _not_a_partial_read(record: logging.LogRecord) -> bool:
+    # python-can warns whenever one TCP read ends inside a frame message; it then waits for the rest, as it should
+    return not record.getMessage().startswith("Got incomplete message")
+
+
+logging.getLogger("can.interfaces.socketcand.socketcand").addFilter(_not_a_partial_read)
 
 
 def open_bus(bus: CanBus) -> can.BusABC | None:
