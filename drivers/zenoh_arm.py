@@ -4,6 +4,10 @@ Subscribes ``state/joints``, ``camera/<name>/image`` and ``cmd/estop``; publishe
 watches the arm's liveliness token. ``wait_ready`` returns only when the token is up, both publishers match the
 arm's subscribers (Zenoh drops what is published before a route exists, so a command sent after that is not lost),
 a state and a frame have arrived, and ``ctl/info`` names the joints of this arm's robot description.
+
+With :func:`republish_ros2` (``hypergoal-run --ros2``) it also publishes the arm's joint state and camera frames on
+the ROS 2 topics of ``docs/ros2.md``, for an arm whose own node does not (its ``ctl/info`` has no ``ros2``), on a
+second Zenoh session opened as an rmw_zenoh node opens its own (the link to the arm stays as it is).
 """
 
 from __future__ import annotations
@@ -18,8 +22,15 @@ import zenoh
 from hypergoal.drivers.arm import ArmError, SentCommand
 from hypergoal.drivers.arm_config import ArmConfig, require
 from hypergoal.drivers.remote import RemoteArm
+from hypergoal.drivers.zenoh_ros2 import ArmStatePublisher, Ros2Node, open_ros2_session
 from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query, source_id
-from hypergoal.wire import Kind, WireError, ZenohKeys, decode_estop, decode_joints, encode_estop, encode_joints
+from hypergoal.errors import UsageError
+from hypergoal.ros2 import Ros2Topics
+from hypergoal.wire import (
+    Kind, WireError, ZenohKeys, decode_estop, decode_image, decode_joints, encode_estop, encode_joints,
+)
+
+ROS2_NODE_NAME = "hypergoal_run"
 
 
 class ZenohArm(RemoteArm):
@@ -37,6 +48,10 @@ class ZenohArm(RemoteArm):
         self._arm_alive = False
         self._estop_seq = 0
         self.info: dict[str, Any] | None = None
+        self.ros2_topics: Ros2Topics | None = None
+        self._ros2_session: zenoh.Session | None = None
+        self._ros2_node: Ros2Node | None = None
+        self._ros2_state: ArmStatePublisher | None = None
 
     def connect(self) -> None:
         if self._session is not None:
@@ -65,6 +80,16 @@ class ZenohArm(RemoteArm):
             self.drops.count(err.reason)
             return
         self._on_state(joints, gripper, header.seq, header.flags, header.stamp_ns)
+        if self._ros2_state is not None:
+            self._ros2_state.publish_state(joints, gripper, header.seq)
+
+    def _on_camera_for_ros2(self, sample: zenoh.Sample) -> None:
+        try:
+            header, image = decode_image(sample.payload.to_bytes())
+        except WireError:
+            return  # counted by the camera's own subscriber
+        if self._ros2_state is not None:
+            self._ros2_state.publish_image(image, header.seq)
 
     def _on_estop_sample(self, sample: zenoh.Sample) -> None:
         try:
@@ -100,6 +125,17 @@ class ZenohArm(RemoteArm):
             raise ArmError(f"arm {self.config.robot_id!r} reports the joints {list(names)}, but the robot description "
                            f"{self.robot.name} has {list(self.robot.joint_names)}; point the arm config's description "
                            f"at the right robot.")
+        if self.ros2_topics is not None and self._ros2_node is None and not self.info.get("ros2"):
+            self._ros2_session = open_ros2_session()
+            self._ros2_node = Ros2Node(self._ros2_session, self.ros2_topics, ROS2_NODE_NAME)
+            self._ros2_state = ArmStatePublisher(self._ros2_node, self.robot)
+            self._declared.append(self._session.declare_subscriber(self.keys.camera_image(self.config.camera.name),
+                                                                   self._on_camera_for_ros2))
+
+    @property
+    def ros2_republishing(self) -> bool:
+        """Whether this side publishes the arm's ROS 2 topics (asked for, and the arm does not)."""
+        return self._ros2_state is not None
 
     # -- commands ---------------------------------------------------------------------------------------------------
     def send(self, joint_targets_rad: np.ndarray, gripper: float) -> SentCommand:
@@ -130,9 +166,24 @@ class ZenohArm(RemoteArm):
             return
         if self._camera is not None:
             self._camera.close()
+        self._ros2_state = None
         for entity in reversed(self._declared):
             entity.undeclare()
         self._declared = []
+        if self._ros2_node is not None:
+            self._ros2_node.close()
+            self._ros2_session.close()
+            self._ros2_node = self._ros2_session = None
         self._session.close()
         self._session = self._cmd_pub = self._estop_pub = None
         self._arm_alive = False
+
+
+def republish_ros2(arm: Any, namespace: str) -> None:
+    """Make ``arm`` (a ZenohArm, before ``connect()``) publish its joint state and camera over ROS 2 under
+    ``namespace`` (empty: ``/<robot id>``) on ``ROS_DOMAIN_ID``, unless the arm itself does; UsageError for another
+    kind of arm, ConfigError for a name ROS 2 does not take."""
+    if not isinstance(arm, ZenohArm):
+        raise UsageError("--ros2 publishes what a Zenoh arm sends; use it with --robot zenoh (or run the arm's own "
+                         "node with ROS 2 on).")
+    arm.ros2_topics = Ros2Topics.for_arm(namespace or arm.config.robot_id, arm.config.camera.name)

@@ -1,13 +1,15 @@
 """hypergoal-bridge: the simulated arm as a separate process, speaking docs/protocol.md like a real arm.
 
     hypergoal-bridge --transport zenoh|can [--robot-id ID] [--task T --difficulty D --seed S] [--config YAML]
+                     [--ros2 [NAMESPACE]]
 
 Each control tick (``control_hz`` of config/sim.yaml, in real time) it applies the newest command — or holds
 position (command watchdog, disabled, e-stopped) — advances the simulator one control period, and publishes the
 joint state and the camera frame. Joints travel over Zenoh or over CAN (a socketcand endpoint on loopback); the
 camera, ``ctl/*`` and liveliness always over Zenoh. The endpoints, robot id and timeouts come from the arm config
-(``config/robots/<transport>.yaml``), the same file the runtime reads. Exit codes: 0 stopped by SIGINT/SIGTERM,
-1 bad setup, 4 the simulator faulted.
+(``config/robots/<transport>.yaml``), the same file the runtime reads. With ``--ros2`` the arm is also a ROS 2 node
+(docs/ros2.md): joint state and camera on ROS 2 topics, joint commands from them through the same checks. Exit
+codes: 0 stopped by SIGINT/SIGTERM, 1 bad setup, 4 the simulator faulted.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from hypergoal.cli_util import EXIT_OK, run_cli
 from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm_config import ArmConfig, load_arm_config, require
 from hypergoal.errors import ConfigError, HypergoalError
+from hypergoal.ros2 import Ros2Topics
 from hypergoal.sim_bridge.command_gate import CommandGate
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS, check_difficulty
 from hypergoal.wire import PROTOCOL_VERSION, DropCounter, StateFlag, ZenohKeys
@@ -42,7 +45,8 @@ class BridgeFault(HypergoalError):
 class Bridge:
     """SimArm + CommandGate + the transports, run at the control rate by :meth:`run`."""
 
-    def __init__(self, config: ArmConfig, transport: str, scene: tuple[str, str, int]):
+    def __init__(self, config: ArmConfig, transport: str, scene: tuple[str, str, int],
+                 ros2_namespace: str | None = None):
         from hypergoal.sim_bridge.sim_arm import SimArm
 
         require(config, "zenoh", "camera", "command_timeout_s")
@@ -73,8 +77,10 @@ class Bridge:
         from hypergoal.sim_bridge.zenoh_node import ZenohNode
 
         try:
-            self.zenoh = ZenohNode(config.zenoh, self.keys, self.sim_config.camera.name, config.robot.n_joints,
-                                   self.gate, self.drops, log.info, joints=transport == "zenoh")
+            self.ros2 = (None if ros2_namespace is None
+                         else Ros2Topics.for_arm(ros2_namespace or config.robot_id, self.sim_config.camera.name))
+            self.zenoh = ZenohNode(config.zenoh, self.keys, self.sim_config.camera.name, config.robot, self.gate,
+                                   self.drops, log.info, joints=transport == "zenoh", ros2_topics=self.ros2)
         except HypergoalError:
             if self.can is not None:
                 self.can.close()
@@ -99,7 +105,8 @@ class Bridge:
                 "gripper_width_max_m": robot.gripper_width_max_m,
                 "cameras": [{"name": cam.name, "height_px": cam.height_px, "width_px": cam.width_px, "channels": 3}],
                 "control_hz": self.sim_config.control_hz, "command_timeout_s": self.config.command_timeout_s,
-                "transport": self.transport, "simulated": True}
+                "transport": self.transport, "simulated": True,
+                "ros2": None if self.ros2 is None else self.ros2.as_dict()}
 
     def stats(self, parameters: dict[str, str]) -> dict[str, Any]:
         stats = {**self.gate.stats(), "ticks": self.ticks, "overruns": self.overruns, "dropped": self.drops.as_dict(),
@@ -185,6 +192,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
     p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     p.add_argument("--config", help="arm config YAML (default: config/robots/<transport>.yaml)")
+    p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
+                   help="also be a ROS 2 node over Zenoh (rmw_zenoh, zenoh-bridge-ros2dds) under NAMESPACE (default "
+                        "/<robot id>) on ROS_DOMAIN_ID; docs/ros2.md")
     return p
 
 
@@ -197,10 +207,13 @@ def _main(argv: list[str] | None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    bridge = Bridge(config, args.transport, (args.task, args.difficulty, args.seed))
+    bridge = Bridge(config, args.transport, (args.task, args.difficulty, args.seed), args.ros2)
     where = config.zenoh.endpoint + (f", socketcand {config.can.host}:{config.can.port}" if bridge.can else "")
     log.info(f"serving {config.robot_id} over {args.transport} ({where}), {args.task} {args.difficulty} seed "
              f"{args.seed}, {bridge.sim_config.control_hz:g} Hz, command timeout {config.command_timeout_s:g} s")
+    if bridge.ros2 is not None:
+        log.info(f"ROS 2: namespace {bridge.ros2.namespace}, domain {bridge.ros2.domain_id}; topics "
+                 f"{', '.join(bridge.ros2.as_dict()['topics'])}")
     try:
         bridge.run(stop)
     finally:

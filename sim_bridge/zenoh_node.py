@@ -1,5 +1,9 @@
 """The simulated arm's Zenoh node: liveliness, camera, e-stop and ``ctl/*`` always; joint state and commands when
-Zenoh is the joint transport.
+Zenoh is the joint transport; with ``ros2``, also the ROS 2 topics of ``docs/ros2.md`` (joint state and camera out,
+joint commands in).
+
+Every command, native or ROS 2, enters the command gate through :meth:`ZenohNode._submit`, which drops (and counts)
+any with the wrong number of joints or a non-finite value; the simulator clips what it applies to its joint ranges.
 
 Queries are queued by Zenoh and answered by the control loop between ticks (:meth:`ZenohNode.answer_queries`), so
 the simulator is only ever touched by one thread. The liveliness token is declared last: a client that sees it
@@ -8,16 +12,21 @@ finds every subscriber and queryable in place.
 
 from __future__ import annotations
 
+import itertools
 import time
+from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import zenoh
 
+from hypergoal import ros2
 from hypergoal.drivers.arm_config import ZenohLink
+from hypergoal.drivers.zenoh_ros2 import ArmStatePublisher, Ros2Node
 from hypergoal.drivers.zenoh_session import open_session, source_id
 from hypergoal.errors import HypergoalError
+from hypergoal.robot import RobotDescription
 from hypergoal.sim_bridge.command_gate import Command, CommandGate
 from hypergoal.wire import (
     DropCounter, Kind, WireError, ZenohKeys, decode_control, decode_estop, decode_joints, encode_control,
@@ -25,15 +34,17 @@ from hypergoal.wire import (
 )
 
 CONTROL_QUERIES = ("info", "reset", "success", "stats")
+ROS2_NODE_NAME = "hypergoal_arm"
 QueryHandler = Callable[[str, dict[str, Any], dict[str, str]], dict[str, Any]]
 
 
 class ZenohNode:
-    """Zenoh side of the bridge for robot ``keys.robot_id``, listening on ``link.endpoint``."""
+    """Zenoh side of the bridge for ``robot`` ``keys.robot_id``, listening on ``link.endpoint``; with ``ros2``,
+    also a ROS 2 node on those topics."""
 
-    def __init__(self, link: ZenohLink, keys: ZenohKeys, camera: str, n_joints: int, gate: CommandGate,
-                 drops: DropCounter, log, *, joints: bool):
-        self.keys, self.n_joints, self.gate, self.drops = keys, n_joints, gate, drops
+    def __init__(self, link: ZenohLink, keys: ZenohKeys, camera: str, robot: RobotDescription, gate: CommandGate,
+                 drops: DropCounter, log, *, joints: bool, ros2_topics: ros2.Ros2Topics | None = None):
+        self.keys, self.robot, self.n_joints, self.gate, self.drops = keys, robot, robot.n_joints, gate, drops
         self._log = log
         self.source = source_id()
         self._session = session = open_session(link, listen=True)
@@ -49,6 +60,14 @@ class ZenohNode:
         self._declared += list(self._queryables.values())
         self._declared.append(session.liveliness().declare_subscriber(f"{keys.prefix}/alive/client/*",
                                                                      self._on_client, history=True))
+        self._ros2_node = self._ros2_state = None
+        if ros2_topics is not None:
+            self._ros2_node = Ros2Node(session, ros2_topics, ROS2_NODE_NAME)
+            self._ros2_state = ArmStatePublisher(self._ros2_node, robot)
+            self._ros2_seq: defaultdict[str, itertools.count] = defaultdict(lambda: itertools.count(1))
+            for topic, type_name in ((ros2_topics.joint_command, ros2.FLOAT64_MULTI_ARRAY),
+                                     (ros2_topics.joint_trajectory, ros2.JOINT_TRAJECTORY)):
+                self._ros2_node.subscribe(topic, type_name, self._ros2_command_handler(type_name))
         self._declared.append(session.liveliness().declare_token(keys.alive_arm))
 
     # -- Zenoh's threads -----------------------------------------------------------------------------------------------
@@ -59,7 +78,35 @@ class ZenohNode:
         except WireError as err:
             self.drops.count(err.reason)
             return
-        self.gate.submit(Command(joints, gripper, f"zenoh:{header.source:08x}", header.seq, arrival_ns))
+        self._submit(joints, gripper, f"zenoh:{header.source:08x}", header.seq, arrival_ns)
+
+    def _ros2_command_handler(self, type_name: str) -> Callable[[bytes, bytes | None, str], None]:
+        def on_command(payload: bytes, attachment: bytes | None, key: str) -> None:
+            arrival_ns = time.monotonic_ns()
+            try:
+                joints, gripper_width_m = ros2.decode_joint_command(type_name, payload, self.robot.joint_names)
+                if attachment is None:  # through zenoh-bridge-ros2dds: no sequence numbers, count arrivals
+                    source, seq = f"ros2:{key}", next(self._ros2_seq[key])
+                else:  # rmw_zenoh: the publisher's GID and sequence number
+                    seq, _, gid = ros2.decode_attachment(attachment)
+                    source = f"ros2:{gid.hex()}"
+            except WireError as err:
+                self.drops.count(err.reason)
+                return
+            self._submit(joints, ros2.width_to_fraction(gripper_width_m, self.robot.gripper_width_max_m), source,
+                         seq, arrival_ns)
+
+        return on_command
+
+    def _submit(self, joints_rad: np.ndarray, gripper: float, source: str, seq: int, arrival_ns: int) -> None:
+        """The one way into the gate: ``n_joints`` finite targets [rad] and a finite gripper fraction, or the
+        command is counted (``length``, ``non_finite``) and dropped."""
+        if joints_rad.shape != (self.n_joints,):
+            self.drops.count("length")
+        elif not (np.all(np.isfinite(joints_rad)) and np.isfinite(gripper)):
+            self.drops.count("non_finite")
+        else:
+            self.gate.submit(Command(joints_rad, gripper, source, seq, arrival_ns))
 
     def _on_estop(self, sample: zenoh.Sample) -> None:
         try:
@@ -76,11 +123,14 @@ class ZenohNode:
     # -- the control loop ----------------------------------------------------------------------------------------------
     def publish(self, joints_rad: np.ndarray, gripper: float, image: np.ndarray, seq: int, flags: int,
                 stamp_ns: int) -> None:
-        """This tick's joint state (when Zenoh carries joints) and camera frame."""
+        """This tick's joint state (when Zenoh carries joints) and camera frame, and both over ROS 2 when on."""
         if self._state_pub is not None:
             self._state_pub.put(encode_joints(Kind.JOINT_STATE, joints_rad, gripper, source=self.source, seq=seq,
                                               stamp_ns=stamp_ns, flags=flags))
         self._camera_pub.put(encode_image(image, source=self.source, seq=seq, stamp_ns=stamp_ns))
+        if self._ros2_state is not None:
+            self._ros2_state.publish_state(joints_rad, gripper, seq)
+            self._ros2_state.publish_image(image, seq)
 
     def answer_queries(self, handler: QueryHandler) -> None:
         """Answer every queued ``ctl/*`` query with ``handler(name, message, parameters)``; a HypergoalError
@@ -106,4 +156,6 @@ class ZenohNode:
     def close(self) -> None:
         for entity in reversed(self._declared):
             entity.undeclare()
+        if self._ros2_node is not None:
+            self._ros2_node.close()
         self._session.close()
