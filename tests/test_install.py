@@ -9,7 +9,7 @@ import subprocess
 import sys
 import tomllib
 import zipfile
-from importlib.metadata import packages_distributions
+from importlib.metadata import packages_distributions, version
 from pathlib import Path
 
 import pytest
@@ -144,8 +144,10 @@ def wheel(tmp_path_factory) -> Path:
             copy.symlink_to(os.readlink(origin))
         else:
             shutil.copy2(origin, copy)
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out),
-                    str(src)], check=True, capture_output=True, timeout=300)
+    # the dev environment's setuptools when it is new enough for pyproject.toml's [build-system] (no download)
+    isolation = [] if int(version("setuptools").split(".")[0]) < 77 else ["--no-build-isolation"]
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", *isolation, "-q", "-w", str(out), str(src)],
+                   check=True, capture_output=True, timeout=300)
     (built,) = out.glob("hypergoal-*.whl")
     return built
 
