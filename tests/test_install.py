@@ -103,8 +103,14 @@ def assert_names_extra(proc: subprocess.CompletedProcess, command: str, extra: s
         f"with pip install 'hypergoal[{extra}]'."), proc.stderr
 
 
-def test_a_missing_extra_is_one_sentence_naming_it():
-    assert_names_extra(run_without({"mujoco"}, ["hypergoal-collect", "--help"]), "hypergoal-collect", "sim", "mujoco")
+def test_a_missing_extra_is_one_sentence_naming_it(tmp_path):
+    for command in ("hypergoal-collect", "hypergoal-sim", "hypergoal-bridge"):
+        assert_names_extra(run_without({"mujoco"}, [command, "--help"]), command, "sim", "mujoco")
+    report = tmp_path / "report.json"
+    assert_names_extra(run_without({"mujoco"}, ["hypergoal-eval", "--task", "pick_place", "--difficulty", "d0",
+                                                "--episodes", "1", "--seed", "0", "--out", str(report)]),
+                       "hypergoal-eval", "sim", "mujoco")
+    assert not report.exists()
     assert_names_extra(run_without({"mujoco"}, ["hypergoal-run", "--goal", "examples/pick_place/goal.png"]),
                        "hypergoal-run", "sim", "mujoco")
     assert_names_extra(run_without({"torch"}, ["hypergoal-export", "--help"]), "hypergoal-export", "train", "torch")
