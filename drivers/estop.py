@@ -2,15 +2,13 @@
 
     hypergoal-estop [--robot zenoh|can|YAML] [--timeout S]
 
-Exit codes: 0 the arm reports itself e-stopped; 1 bad config; 4 the arm could not be reached or did not confirm
-(stop it by other means).
+The exit codes are listed by --help.
 """
 
 from __future__ import annotations
 
-import argparse
-
-from hypergoal.cli_util import EXIT_OK, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_OK, EXIT_SAFETY_STOP, EXIT_USAGE, make_parser, parse_args,
+                                 print_summary, run_cli)
 from hypergoal.drivers.arm import ArmFault
 from hypergoal.drivers.registry import open_arm
 from hypergoal.drivers.remote import RemoteArm
@@ -40,13 +38,18 @@ def send_estop(robot: str, timeout_s: float | None = None) -> str:
 
 
 def _main(argv: list[str] | None) -> int:
-    p = argparse.ArgumentParser(prog="hypergoal-estop", description="E-stop an arm and wait for its confirmation.")
+    p = make_parser("hypergoal-estop", "E-stop an arm and wait for its confirmation.",
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_SAFETY_STOP),
+                    meanings={EXIT_OK: "the arm reports itself e-stopped",
+                              EXIT_SAFETY_STOP: "the arm could not be reached or did not confirm: stop it by other "
+                                                "means"})
     p.add_argument("--robot", default="zenoh", help="arm config name or YAML path (default zenoh)")
     p.add_argument("--timeout", type=float, default=None,
                    help="seconds to wait for the arm (default: the config's ready_timeout_s)")
-    args = p.parse_args(argv)
+    args = parse_args(p, argv)
     robot_id = send_estop(args.robot, args.timeout)
-    print(f"arm {robot_id} is e-stopped; reset it (ctl/reset) before moving it again.")
+    print_summary([f"arm {robot_id} is e-stopped; reset it (ctl/reset) before moving it again."],
+                  {"robot_id": robot_id, "estopped": True}, args.json)
     return EXIT_OK
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable
 from typing import Any
@@ -11,10 +12,11 @@ import numpy as np
 from hypergoal.drivers.arm import Arm, ArmError, ArmState, CameraFrame
 from hypergoal.drivers.arm_config import ArmConfig, require
 from hypergoal.drivers.camera import CameraSource
-from hypergoal.wire import DropCounter, StateFlag
+from hypergoal.wire import SEQ_MODULO, DropCounter, StateFlag, count_log_level
 
 #: wait_ready re-checks its conditions this often [s]; the conditions are set by the transport's threads
 READY_POLL_S = 0.005
+log = logging.getLogger("hypergoal.drivers")
 
 
 class RemoteArm(Arm):
@@ -22,8 +24,13 @@ class RemoteArm(Arm):
     threads, set ``_camera``, and name their readiness conditions in :meth:`_link_conditions`.
 
     ``estopped`` is True once this arm sent or saw an e-stop (until :meth:`clear_estop`), or while the arm side
-    reports itself e-stopped. ``drops`` counts what arrived malformed and was dropped.
+    reports itself e-stopped. ``drops`` counts what arrived malformed and was dropped; ``state_seq_gaps`` counts
+    joint states whose sequence number did not follow the previous one (``states_missed``: how many were skipped),
+    each logged as it happens.
     """
+
+    #: the arm's state sequence numbers wrap at this (Zenoh header: 2**32; a transport with fewer bits overrides it)
+    state_seq_modulo = SEQ_MODULO
 
     def __init__(self, config: ArmConfig):
         super().__init__(config.robot)
@@ -35,6 +42,9 @@ class RemoteArm(Arm):
         self._estop_seen = False
         self._camera: CameraSource | None = None
         self._seq = 0
+        self._last_state_seq: int | None = None
+        self.state_seq_gaps = 0
+        self.states_missed = 0
 
     # -- what subclasses provide ------------------------------------------------------------------------------------
     def _link_conditions(self) -> dict[str, Callable[[], bool]]:
@@ -47,9 +57,23 @@ class RemoteArm(Arm):
 
     # -- received state ---------------------------------------------------------------------------------------------
     def _on_state(self, joints_rad: np.ndarray, gripper: float, seq: int, flags: int, source_stamp_ns: int) -> None:
+        if self._last_state_seq is not None:
+            step = (seq - self._last_state_seq) % self.state_seq_modulo
+            if step != 1:
+                self._count_seq_gap(self._last_state_seq, seq, step)
+        self._last_state_seq = seq
         joints_rad.setflags(write=False)
         self._arm_flags = flags
         self._state = ArmState(joints_rad, gripper, time.monotonic_ns(), seq, source_stamp_ns)
+
+    def _count_seq_gap(self, last: int, seq: int, step: int) -> None:
+        self.state_seq_gaps += 1
+        went_back = step == 0 or step > self.state_seq_modulo // 2  # repeated, reordered, or the arm restarted
+        if not went_back:
+            self.states_missed += step - 1
+        log.log(count_log_level(self.state_seq_gaps), "arm %s: joint state sequence %s from %d to %d (%d gaps, %d "
+                "states missed so far)", self.config.robot_id, "went back" if went_back else "jumped", last, seq,
+                self.state_seq_gaps, self.states_missed)
 
     def read_state(self) -> ArmState | None:
         return self._state

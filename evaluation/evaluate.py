@@ -1,7 +1,8 @@
 """hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
 
     hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S
-                   [--variant full|goal|hyperzero|gcbc] [--workers N] [--ray ADDRESS] --out report.json
+                   [--variant full|goal|hyperzero|gcbc] [--workers N] [--ray ADDRESS] [--rerun DIR]
+                   --out report.json
 
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
@@ -10,12 +11,12 @@ rollout: the simulator's success signal at that moment (env success), the runtim
 and how far the TCP and the task's objects ended from the goal scene's (simulator state, metres).
 Written next to report.json: report.md (a table), success.png (bars) and goal_distance.png (latent distance over
 time of the first rollouts). `--workers N` spreads the rollouts over N processes, `--ray ADDRESS` over a Ray
-cluster; the report is the same either way. Exit codes: 0 done, 1 bad input, 2 usage, 130 Ctrl-C (no report).
+cluster; the report is the same either way. `--rerun DIR` writes each rollout as a Rerun recording
+(DIR/<task>_<difficulty>_seed<S>.rrd, docs/rerun.md). The exit codes are listed by --help.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import functools
 import json
@@ -27,7 +28,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
+                                 positive_int, print_summary, run_cli)
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
@@ -59,6 +61,11 @@ class Rollout:
     success_trace: np.ndarray | None = None
 
 
+def rerun_path(folder: Path | str, task: str, difficulty: str, seed: int) -> Path:
+    """Where ``--rerun DIR`` writes the rollout of ``seed``."""
+    return Path(folder) / f"{task}_{difficulty}_seed{seed}.rrd"
+
+
 def scene_offsets_m(now: dict[str, np.ndarray], goal: dict[str, np.ndarray]) -> tuple[float, float | None]:
     """(TCP distance, largest keypoint distance) [m] between two ``SimArm.privileged()`` states: why a success
     went undetected (arm not home: the first is large; object placed elsewhere on its target: the second)."""
@@ -81,7 +88,7 @@ def goal_stop_tick(distances: np.ndarray, epsilon: float, hold_ticks: int) -> in
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
              camera_perturbation: dict[str, float] | None = None, progress: bool = True, detection: bool = True,
              trace_success: bool = False, workers: int | None = None,
-             ray_address: str | None = None) -> list[Rollout]:
+             ray_address: str | None = None, rerun_dir: Path | str | None = None) -> list[Rollout]:
     """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
     ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not.
     ``detection=False`` runs every rollout to the episode limit; ``trace_success`` records the simulator's
@@ -90,10 +97,12 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
     ``workers`` > 1 spreads the seeds over that many processes, ``ray_address`` over Ray tasks (``workers`` in
     flight; None: one per CPU of the cluster); each opens the policy's bundle again (one onnxruntime thread) with
     the policy's current ``epsilon`` and ``goal_hold_ticks``. A rollout depends only on its seed, so the
-    rollouts, returned in seed order, are the same either way (their ``step_ms`` timings aside)."""
+    rollouts, returned in seed order, are the same either way (their ``step_ms`` timings aside). ``rerun_dir``:
+    each rollout is also written there as a Rerun recording (:func:`rerun_path`) by the process that runs it."""
     if ray_address is not None:
         import_ray()  # a missing install is told before any work starts
-    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success)
+    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success,
+               None if rerun_dir is None else str(rerun_dir))
     if (workers or 1) == 1 and ray_address is None:
         stream = _in_process(policy, seeds, options)
     else:
@@ -116,7 +125,7 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
 class _Rollouts:
     """What one process needs to run rollouts: the policy, a simulator for the goal scenes (never perturbed) and
     one for the policy's camera, and the loop config. ``options`` are ``evaluate``'s (task, difficulty, max_steps,
-    camera_perturbation, detection, trace_success)."""
+    camera_perturbation, detection, trace_success, rerun_dir)."""
 
     def __init__(self, policy: Policy, options: tuple):
         from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
@@ -134,7 +143,8 @@ class _Rollouts:
                 self.success_trace.append(bool(self.sim.success()))
                 return sent
 
-        self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success = options
+        (self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success,
+         self.rerun_dir) = options
         self.policy = policy
         self._arm_class = TracedSimArm if self.trace_success else InProcessSimArm
         perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
@@ -149,9 +159,25 @@ class _Rollouts:
         goal_state = self.goal_sim.privileged()
         self.policy.set_goal(goal)
         arm = self._arm_class(self.task, self.difficulty, seed, realtime=False, sim=self.sim)
-        with arm:
-            result = ControlLoop(arm, self.policy, self.cfg).run()
-            offsets = scene_offsets_m(self.sim.privileged(), goal_state)
+        started_ns, sinks = time.monotonic_ns(), []
+        if self.rerun_dir is not None:
+            from hypergoal.runtime.rerun_log import RerunLog
+
+            # one slot per tick: the simulator runs as fast as it steps, and a rollout's recording stays whole
+            sinks.append(RerunLog(rerun_path(self.rerun_dir, self.task, self.difficulty, seed),
+                                  self.policy.image_shape, list(arm.robot.joint_names), self.cfg.epsilon,
+                                  started_ns=started_ns, goal_image=goal, slots=self.cfg.max_steps,
+                                  recording_name=f"hypergoal-eval {self.task} {self.difficulty} seed {seed}",
+                                  config={"bundle": str(self.policy.manifest.folder), "variant": self.policy.variant,
+                                          "task": self.task, "difficulty": self.difficulty, "seed": seed}))
+        result = None
+        try:
+            with arm:
+                result = ControlLoop(arm, self.policy, self.cfg, sinks=sinks, started_ns=started_ns).run()
+                offsets = scene_offsets_m(self.sim.privileged(), goal_state)
+        finally:
+            for sink in sinks:
+                sink.close(None if result is None else result.summary())
         return Rollout(seed, bool(result.env_success), result.auto_success, result.steps, result.final_distance,
                        result.distances, result.compute_ms, *offsets,
                        np.array(arm.success_trace, bool) if self.trace_success else None)
@@ -258,7 +284,8 @@ class EvalRun:
 def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, episodes: int, *,
              variant: str | None = None, max_steps: int | None = None,
              camera_perturbation: dict[str, float] | None = None, threads: int = 1, progress: bool = True,
-             workers: int | None = None, ray_address: str | None = None) -> EvalRun:
+             workers: int | None = None, ray_address: str | None = None,
+             rerun_dir: Path | str | None = None) -> EvalRun:
     """What one ``hypergoal-eval`` run computes (``hypergoal-grid`` runs it per cell): open and verify ``bundle``,
     check it holds ``variant`` (if given), run seeds ``first_seed`` .. ``first_seed + episodes - 1``
     (``camera_perturbation`` None: unperturbed) and summarise."""
@@ -267,7 +294,7 @@ def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, ep
     start = time.monotonic()
     rollouts = evaluate(policy, task, difficulty, list(range(first_seed, first_seed + episodes)),
                         max_steps=max_steps, camera_perturbation=camera_perturbation, progress=progress,
-                        workers=workers, ray_address=ray_address)
+                        workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
     header = {"bundle": str(bundle), "variant": policy.variant, "task": task, "difficulty": difficulty,
               "first_seed": first_seed, "perturb": "none" if camera_perturbation is None else "camera",
               "epsilon": policy.epsilon, "seconds": round(time.monotonic() - start, 1)}
@@ -308,12 +335,16 @@ def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
 
 
 def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
-    p = argparse.ArgumentParser(prog="hypergoal-eval", description=__doc__.splitlines()[0])
+    p = make_parser("hypergoal-eval", __doc__.splitlines()[0],
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED),
+                    meanings={EXIT_OK: "done: the report is written (whatever the success rate)",
+                              EXIT_INTERRUPTED: "stopped with Ctrl-C; no report was written"})
     p.add_argument("--bundle", help="bundle folder (default: the one shipped for the task and variant)")
-    p.add_argument("--task", required=True)
-    p.add_argument("--difficulty", required=True, choices=("d0", "d1", "d2"))
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=10000, help="first seed; keep clear of the training seeds")
+    p.add_argument("--task", required=True, help="simulated task, as hypergoal-sim names them (e.g. pick_place)")
+    p.add_argument("--difficulty", required=True, choices=("d0", "d1", "d2"),
+                   help="scene randomisation: d0 fixed layout, d1 and d2 wider")
+    p.add_argument("--episodes", type=int, default=50, help="rollouts, one per seed (default 50)")
+    p.add_argument("--seed", type=int, default=10000, help="first seed (default 10000; keep clear of the training seeds)")
     p.add_argument("--variant", choices=tuple(VARIANT_GRAPHS), default=None,
                    help="which shipped bundle (default: the task's first in models/index.yaml)")
     p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
@@ -328,18 +359,25 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
                    help=f"run the rollouts as Ray tasks on the cluster at ADDRESS (host:6379, ray://host:10001, "
                         f"auto) or on a Ray instance started here ('local'); needs {CLUSTER_EXTRA}")
     p.add_argument("--out", required=True, help="report.json (report.md and PNG plots are written next to it)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
+    p.add_argument("--rerun", metavar="DIR", default=None,
+                   help="write each rollout as a Rerun recording DIR/<task>_<difficulty>_seed<S>.rrd "
+                        "(docs/rerun.md; needs the viz extra; with --ray, DIR must be a folder every worker can "
+                        "write)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    args = parse_args(p, argv)
     if args.episodes < 1:
         raise UsageError("--episodes must be at least 1.")
+    if args.rerun is not None:
+        from hypergoal.runtime.rerun_log import import_rerun
+
+        import_rerun()  # a missing extra is told before any rollout runs
     bundle = args.bundle or default_bundle(args.task, args.variant)
     try:
         run = run_eval(bundle, args.task, args.difficulty, args.seed, args.episodes, variant=args.variant,
                        max_steps=args.max_steps,
                        camera_perturbation=dict(camera_perturbation) if args.perturb == "camera" else None,
                        threads=args.threads, progress=not args.no_progress, workers=args.workers,
-                       ray_address=args.ray)
+                       ray_address=args.ray, rerun_dir=args.rerun)
     except KeyboardInterrupt:
         print("interrupted; no report was written.", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -16,7 +16,6 @@ a stopped grid resumes where it stopped. Exit codes: 0 done, 1 a bad model or a 
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
@@ -24,7 +23,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hypergoal.cli_util import EXIT_INTERRUPTED, positive_int, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
+                                 positive_int, print_summary, run_cli)
 from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS, read_manifest
 from hypergoal.parallel import CLUSTER_EXTRA, ray_connection
@@ -185,8 +185,12 @@ def format_table(rows: list[dict]) -> list[str]:
 
 
 def _main(argv: list[str] | None) -> int:
-    p = argparse.ArgumentParser(prog="hypergoal-grid", description=__doc__.splitlines()[0])
-    p.add_argument("--tasks", nargs="+", required=True, metavar="TASK")
+    p = make_parser("hypergoal-grid", __doc__.splitlines()[0],
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED),
+                    meanings={EXIT_OK: "done: every cell has its report",
+                              EXIT_INTERRUPTED: "stopped with Ctrl-C; finished cells keep their reports and the same "
+                                                "command goes on from there"})
+    p.add_argument("--tasks", nargs="+", required=True, metavar="TASK", help="simulated tasks, one row group each")
     p.add_argument("--difficulties", nargs="+", choices=DIFFICULTIES, default=list(DIFFICULTIES), metavar="D",
                    help="d0, d1 and/or d2 (default: all three)")
     p.add_argument("--models", nargs="+", required=True, metavar="NAME=VARIANT|NAME=BUNDLE_DIR",
@@ -207,9 +211,8 @@ def _main(argv: list[str] | None) -> int:
                         f"grid; needs {CLUSTER_EXTRA}")
     p.add_argument("--out", type=Path, default=Path("docs/results"), help="results folder (default docs/results)")
     p.add_argument("--force", action="store_true", help="evaluate cells whose report is there already again")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--json", action="store_true", help="one JSON document on stdout, the table on stderr")
-    args = p.parse_args(argv)
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    args = parse_args(p, argv)
     models = [parse_model(text) for text in args.models]
     cells = plan(args.tasks, args.difficulties, models, args.out, episodes=args.episodes, first_seed=args.seed,
                  perturb=args.perturb, force=args.force)
@@ -239,10 +242,8 @@ def _main(argv: list[str] | None) -> int:
     total = f"{len(rows)} cell" + "s" * (len(rows) != 1)
     lines = [*format_table(rows), f"{total}: {len(rows) - kept} evaluated, {kept} kept (their reports were there; "
                                   f"--force evaluates them again), {seconds:.0f} s -> {args.out}"]
-    print("\n".join(lines), file=sys.stderr if args.json else sys.stdout)
-    if args.json:
-        print(json.dumps({"out": str(args.out), "seconds": seconds, "evaluated": len(rows) - kept, "kept": kept,
-                          "cells": rows}, sort_keys=True))
+    print_summary(lines, {"out": str(args.out), "seconds": seconds, "evaluated": len(rows) - kept, "kept": kept,
+                          "cells": rows}, args.json)
     return 0
 
 

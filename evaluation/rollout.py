@@ -9,15 +9,13 @@ reset with its action chunk blended by temporal ensembling; success is the simul
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 
 import numpy as np
 import torch
 
-from hypergoal.cli_util import run_cli
+from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_USAGE, make_parser, parse_args, print_summary, run_cli
 from hypergoal.manifest import DEFAULT_ENSEMBLE_DECAY
 from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
@@ -99,15 +97,15 @@ def rollout(agent: TorchAgent, arm: SimArm, task: str, difficulty: str, seed: in
 
 
 def _main(argv: list[str] | None) -> int:
-    p = argparse.ArgumentParser(prog="python -m hypergoal.evaluation.rollout", description=__doc__.splitlines()[0])
-    p.add_argument("checkpoint")
-    p.add_argument("--task", default="pick_place")
-    p.add_argument("--difficulty", default="d0")
-    p.add_argument("--episodes", type=int, default=20)
+    p = make_parser("python -m hypergoal.evaluation.rollout", __doc__.splitlines()[0],
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE))
+    p.add_argument("checkpoint", help="model.pt written by hypergoal-train")
+    p.add_argument("--task", default="pick_place", help="simulated task (default pick_place)")
+    p.add_argument("--difficulty", default="d0", help="d0, d1 or d2 (default d0)")
+    p.add_argument("--episodes", type=int, default=20, help="rollouts, one per seed (default 20)")
     p.add_argument("--seed", type=int, default=10000, help="first seed (keep clear of the training seeds)")
-    p.add_argument("--max-steps", type=int, default=None)
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
+    p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
+    args = parse_args(p, argv)
     torch.set_num_threads(1)
     agent = TorchAgent(load_checkpoint(args.checkpoint))
     results = []
@@ -119,10 +117,8 @@ def _main(argv: list[str] | None) -> int:
             r = results[-1]
             print(f"seed {seed}: {'success' if r['success'] else 'failure'} in {r['steps']} steps", flush=True)
     rate = float(np.mean([r["success"] for r in results]))
-    print(f"{args.task} {args.difficulty}: {sum(r['success'] for r in results)}/{len(results)} successes "
-          f"({time.monotonic() - start:.0f} s)")
-    if args.json:
-        print(json.dumps({"success_rate": rate, "episodes": results}))
+    print_summary([f"{args.task} {args.difficulty}: {sum(r['success'] for r in results)}/{len(results)} successes "
+                   f"({time.monotonic() - start:.0f} s)"], {"success_rate": rate, "episodes": results}, args.json)
     return 0
 
 

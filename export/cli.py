@@ -2,21 +2,23 @@
 
     hypergoal-export run/model.pt --out bundle/ [--int8 | --fp16] [--opset N] [--force] [--sign KEY]
 
-Exit codes: 0 exported, 1 bad input or a failed check (nothing written), 2 usage.
+The exit codes are listed by --help.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 
-from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_USAGE, make_parser, parse_args, print_summary, run_cli
 from hypergoal.export.bundle import INT8_MAX_JOINT_ERROR_RAD, export_bundle
 from hypergoal.export.onnx_io import DEFAULT_OPSET
 
 
 def _main(argv: list[str] | None) -> int:
-    p = argparse.ArgumentParser(prog="hypergoal-export", description=__doc__.splitlines()[0])
+    p = make_parser("hypergoal-export", __doc__.splitlines()[0], codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE),
+                    meanings={EXIT_OK: "exported: the bundle is written and verified",
+                              EXIT_ERROR: "bad input or a failed check (parity, int8 error); nothing written"},
+                    log_level="INFO")
     p.add_argument("checkpoint", help="model.pt written by hypergoal-train")
     p.add_argument("--out", required=True, help="bundle folder to write")
     shrink = p.add_mutually_exclusive_group()
@@ -26,7 +28,7 @@ def _main(argv: list[str] | None) -> int:
                         help="store those weights as float16 (half the file; computed in float32)")
     p.add_argument("--int8-max-error-rad", type=float, default=INT8_MAX_JOINT_ERROR_RAD,
                    help="refuse an int8 bundle whose joint targets move further than this from fp32 [rad]")
-    p.add_argument("--opset", type=int, default=DEFAULT_OPSET)
+    p.add_argument("--opset", type=int, default=DEFAULT_OPSET, help=f"ONNX opset (default {DEFAULT_OPSET})")
     p.add_argument("--epsilon", type=float, default=None, help="goal threshold instead of the calibrated one")
     p.add_argument("--robot", default="panda", help="robot description in config/robots/")
     p.add_argument("--dynamo", action="store_true", help="use torch's torch.export-based ONNX exporter")
@@ -34,8 +36,7 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--sign", default=None, metavar="KEY",
                    help="sign the bundle's digest list with this Ed25519 private key (PEM; hypergoal-run --trust "
                         "checks it; needs the trust extra)")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
+    args = parse_args(p, argv)
     result = export_bundle(args.checkpoint, args.out, int8=args.int8, fp16=args.fp16, opset=args.opset,
                            force=args.force, dynamo=args.dynamo, epsilon=args.epsilon, robot=args.robot,
                            int8_max_error_rad=args.int8_max_error_rad, sign_key=args.sign)

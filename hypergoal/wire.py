@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import json
+import logging
 import math
 import re
 import struct
@@ -31,6 +32,7 @@ HEADER = struct.Struct("<4sBBHIIQ")
 IMAGE_SHAPE = struct.Struct("<HHH")
 IMAGE_CHANNELS = (1, 3, 4)
 SEQ_MODULO = 1 << 32
+log = logging.getLogger("hypergoal.wire")
 
 
 class WireError(HypergoalError):
@@ -123,8 +125,15 @@ class ZenohKeys:
         return f"{self.prefix}/alive/client/{session_id}"
 
 
+def count_log_level(n: int) -> int:
+    """The level at which to log the ``n``-th occurrence of a problem: WARNING for the first ten and then each
+    power of ten, DEBUG for the others (a lossy link is told of at once without flooding the log)."""
+    return logging.WARNING if n <= 10 or str(n).rstrip("0") == "1" else logging.DEBUG
+
+
 class DropCounter:
-    """Counts dropped payloads by reason; safe to call from transport threads."""
+    """Counts dropped payloads by reason and logs each drop as it happens (``count_log_level``); safe to call from
+    transport threads."""
 
     def __init__(self) -> None:
         self._counts: dict[str, int] = {}
@@ -132,7 +141,8 @@ class DropCounter:
 
     def count(self, reason: str) -> None:
         with self._lock:
-            self._counts[reason] = self._counts.get(reason, 0) + 1
+            n = self._counts[reason] = self._counts.get(reason, 0) + 1
+        log.log(count_log_level(n), "dropped a payload: %s (%d so far)", reason, n)
 
     @property
     def total(self) -> int:

@@ -6,26 +6,31 @@ simulator, which advances one control period per command) is driven as fast as i
 Stale observation (older than ``obs_timeout_s``, or implausible: non-finite joints, a frame of another size) ->
 hold the last good measured position; stale for ``stop_timeout_s`` -> stop (exit 4). E-stop -> stop at once (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
 consecutive ticks (exit 0). No goal within ``max_steps`` -> exit 3. A stop request (Ctrl-C) -> hold, exit 130.
-Nothing is logged or allocated per tick beyond small scalars; telemetry goes through the recorder's ring.
+Nothing is logged or allocated per tick beyond small scalars; telemetry goes to the sinks (``--record``'s
+:class:`Recorder`, ``--rerun``'s :class:`RerunLog`), which copy a tick into a preallocated ring and write it from
+their own thread, never blocking the loop.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from hypergoal.cli_util import EXIT_INTERRUPTED
+from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY_STOP, EXIT_TIMEOUT
 from hypergoal.config import config_path, load_yaml, require_finite
 from hypergoal.drivers.arm import Arm, ArmFault
 from hypergoal.runtime.policy import Policy
-from hypergoal.runtime.recorder import Recorder
 from hypergoal.runtime.safety import REASONS, SafetyFilter
 
-EXIT_GOAL, EXIT_TIMEOUT, EXIT_SAFETY_STOP = 0, 3, 4
+EXIT_GOAL = EXIT_OK
+#: the safety-flag bit of a hold for want of a fresh observation (bit k: ``REASONS[k]``)
+STALE_FLAG = 1 << REASONS.index("stale_observation")
 RESULT_EXIT_CODES = {"goal": EXIT_GOAL, "timeout": EXIT_TIMEOUT, "safety_stop": EXIT_SAFETY_STOP,
                      "interrupted": EXIT_INTERRUPTED}
 
@@ -102,12 +107,25 @@ def _plausible(state, frame, policy: Policy) -> bool:
             and frame.image.shape == policy.image_shape and frame.image.dtype == np.uint8)
 
 
-class ControlLoop:
-    """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request."""
+class TickSink(Protocol):
+    """Where the loop hands each tick (``Recorder``, ``RerunLog``); both calls copy and return at once."""
 
-    def __init__(self, arm: Arm, policy: Policy, cfg: LoopConfig, *, recorder: Recorder | None = None,
+    def record(self, step: int, time_s: float, joint_pos_rad: np.ndarray, gripper: float, target_rad: np.ndarray,
+               gripper_cmd: float, policy_target_rad: np.ndarray, policy_gripper: float, goal_distance: float,
+               compute_ms: float, lateness_ms: float, safety_flags: int, image: np.ndarray | None) -> None:
+        """A tick that ran the policy; ``time_s`` from the loop's ``started_ns``, ``safety_flags`` bit k set when
+        the filter changed the command for ``REASONS[k]``."""
+
+    def record_hold(self, step: int, time_s: float, safety_flags: int) -> None:
+        """A tick without a fresh, plausible observation: the arm was told to hold."""
+
+
+class ControlLoop:
+    """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request; each tick goes to ``sinks``."""
+
+    def __init__(self, arm: Arm, policy: Policy, cfg: LoopConfig, *, sinks: Sequence[TickSink] = (),
                  stop: threading.Event | None = None, started_ns: int | None = None):
-        self.arm, self.policy, self.cfg, self.recorder = arm, policy, cfg, recorder
+        self.arm, self.policy, self.cfg, self.sinks = arm, policy, cfg, tuple(sinks)
         self.stop = stop or threading.Event()
         self.started_ns = started_ns or time.monotonic_ns()
         self.safety = SafetyFilter.for_robot(arm.robot, cfg.rate_hz, max_step_fraction=cfg.max_step_fraction,
@@ -156,6 +174,8 @@ class ControlLoop:
                     or now_ns - frame.stamp_ns > obs_timeout_ns or not _plausible(state, frame, policy)):
                 stale_since = stale_since if stale_since is not None else now_ns
                 self.safety.counts["stale_observation"] += 1
+                for sink in self.sinks:
+                    sink.record_hold(step, (now_ns - self.started_ns) * 1e-9, STALE_FLAG)
                 if last_state is not None:
                     g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
                     try:
@@ -173,7 +193,7 @@ class ControlLoop:
                 continue
             stale_since, last_state = None, state
             out = policy.step(frame.image, state.joint_pos_rad, state.gripper)
-            flags_before = sum(self.safety.counts.values())
+            counts_before = [self.safety.counts[r] for r in REASONS] if self.sinks else None
             g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)
             compute_ms[step] = (time.perf_counter_ns() - tick_start) * 1e-6
             arm.send(targets, g)
@@ -182,11 +202,12 @@ class ControlLoop:
                 first_command_ns = time.monotonic_ns()
             distances[step] = out.goal_distance
             steps = step + 1
-            if self.recorder is not None:
-                self.recorder.record(step, (now_ns - self.started_ns) * 1e-9, state.joint_pos_rad, state.gripper,
-                                     targets, g, out.joint_targets_rad, out.gripper, out.goal_distance,
-                                     compute_ms[step], lateness_ms[step], int(sum(self.safety.counts.values())
-                                                                               != flags_before), frame.image)
+            if self.sinks:
+                flags = sum(1 << k for k, r in enumerate(REASONS) if self.safety.counts[r] != counts_before[k])
+                for sink in self.sinks:
+                    sink.record(step, (now_ns - self.started_ns) * 1e-9, state.joint_pos_rad, state.gripper,
+                                targets, g, out.joint_targets_rad, out.gripper, out.goal_distance, compute_ms[step],
+                                lateness_ms[step], flags, frame.image)
             if cfg.epsilon is not None:
                 below = below + 1 if out.goal_distance < cfg.epsilon else 0
                 if below >= cfg.goal_hold_ticks:

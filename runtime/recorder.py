@@ -1,47 +1,33 @@
 """Recording of a run (``--record DIR``), written as it goes so a crash loses at most the last step.
 
-The control loop copies each step into a preallocated ring slot (no allocation, no I/O in the loop); a writer
-thread appends it to ``steps.csv`` and the camera frame to ``frames.u8`` (raw (H, W, 3) uint8 frames, one after
-another) and flushes both. ``close()`` then adds ``goal_distance.png`` (latent distance to the goal over time, with
-epsilon) and ``camera.mp4``.
+The control loop copies each step into a preallocated ring slot (``ticks.TickRing``: no allocation, no I/O in the
+loop); a writer thread appends it to ``steps.csv`` and the camera frame to ``frames.u8`` (raw (H, W, 3) uint8
+frames, one after another) and flushes both. ``close()`` then adds ``goal_distance.png`` (latent distance to the
+goal over time, with epsilon) and ``camera.mp4`` (VP9, plays in a web browser). Ticks that held for want of a fresh
+observation have no row (they are counted in the run's ``safety.stale_observation``).
 """
 
 from __future__ import annotations
 
 import json
-import queue
-import threading
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from hypergoal.runtime.plot import plot_distance
-
-RING_SLOTS = 256
+from hypergoal.runtime.ticks import RING_SLOTS, Tick, TickRing
+from hypergoal.video import write_video
 
 
 class Recorder:
-    """Per-step telemetry of one run. ``record`` never blocks: if the writer falls ``RING_SLOTS`` steps behind,
-    the step is counted in ``dropped`` instead."""
+    """Per-step telemetry of one run, a ``TickSink`` of the control loop. ``record`` never blocks: if the writer
+    falls ``RING_SLOTS`` steps behind, the step is counted in ``dropped`` instead."""
 
     def __init__(self, folder: Path | str, image_shape: tuple[int, int, int], joint_names: list[str],
                  epsilon: float | None, control_hz: float):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.epsilon, self.control_hz = epsilon, control_hz
-        j = len(joint_names)
-        self._ints = np.zeros((RING_SLOTS, 1), np.int64)
-        # per slot: time_s, joints (J), gripper, targets (J), gripper_cmd, policy targets (J), policy gripper,
-        # goal distance, compute_ms, lateness_ms, safety flag bits
-        self._floats = np.zeros((RING_SLOTS, 3 * j + 8), np.float64)
-        self._frames = np.zeros((RING_SLOTS, *image_shape), np.uint8)
-        self._j = j
-        self._slot = 0
-        self._free = threading.Semaphore(RING_SLOTS)
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.dropped = 0
-        self.steps_written = 0
         self.distances: list[float] = []
         cols = (["step", "time_s"] + [f"joint_pos_rad_{n}" for n in joint_names] + ["gripper"]
                 + [f"target_rad_{n}" for n in joint_names] + ["gripper_cmd"]
@@ -52,51 +38,32 @@ class Recorder:
         self._csv.flush()
         self._raw = open(self.folder / "frames.u8", "wb")
         self._image_shape = image_shape
-        self._thread = threading.Thread(target=self._write_loop, name="recorder", daemon=True)
-        self._thread.start()
+        self._ring = TickRing(len(joint_names), image_shape, self._write, name="recorder", slots=RING_SLOTS)
+        self.record, self.record_hold = self._ring.record, self._ring.record_hold
 
-    def record(self, step: int, time_s: float, joint_pos_rad: np.ndarray, gripper: float, target_rad: np.ndarray,
-               gripper_cmd: float, policy_target_rad: np.ndarray, policy_gripper: float, goal_distance: float,
-               compute_ms: float, lateness_ms: float, safety_flags: int, image: np.ndarray | None) -> None:
-        if not self._free.acquire(blocking=False):
-            self.dropped += 1
+    @property
+    def dropped(self) -> int:
+        return self._ring.dropped
+
+    @property
+    def steps_written(self) -> int:
+        return len(self.distances)
+
+    def _write(self, tick: Tick) -> None:
+        if tick.hold:
             return
-        i, j = self._slot, self._j
-        self._slot = (i + 1) % RING_SLOTS
-        self._ints[i, 0] = step
-        row = self._floats[i]
-        row[0] = time_s
-        row[1:1 + j] = joint_pos_rad
-        row[1 + j] = gripper
-        row[2 + j:2 + 2 * j] = target_rad
-        row[2 + 2 * j] = gripper_cmd
-        row[3 + 2 * j:3 + 3 * j] = policy_target_rad
-        row[3 + 3 * j] = policy_gripper
-        row[4 + 3 * j:] = (goal_distance, compute_ms, lateness_ms, safety_flags)
-        if image is not None:
-            self._frames[i] = image
-        self._queue.put(i)
-
-    def _write_loop(self) -> None:
-        while True:
-            i = self._queue.get()
-            if i is None:
-                return
-            row = self._floats[i]
-            values = [str(int(self._ints[i, 0]))] + [f"{v:.9g}" for v in row[:-1]] + [str(int(row[-1]))]
-            self._csv.write(",".join(values) + "\n")
-            self._csv.flush()
-            self._raw.write(self._frames[i].tobytes())
-            self._raw.flush()
-            self.distances.append(float(row[4 + 3 * self._j]))
-            self.steps_written += 1
-            self._free.release()
+        values = [tick.time_s, *tick.joint_pos_rad, tick.gripper, *tick.target_rad, tick.gripper_cmd,
+                  *tick.policy_target_rad, tick.policy_gripper, tick.goal_distance, tick.compute_ms,
+                  tick.lateness_ms]
+        self._csv.write(",".join([str(tick.step), *(f"{v:.9g}" for v in values), str(tick.safety_flags)]) + "\n")
+        self._csv.flush()
+        self._raw.write(tick.image.tobytes())
+        self._raw.flush()
+        self.distances.append(tick.goal_distance)
 
     def close(self, summary: dict | None = None) -> None:
         """Finish writing, then add the distance plot, the MP4 and ``summary.json``. Safe to call twice."""
-        if self._thread.is_alive():
-            self._queue.put(None)
-            self._thread.join()
+        self._ring.close()
         if self._csv.closed:
             return
         self._csv.close()
@@ -114,11 +81,7 @@ class Recorder:
         if count == 0:
             return
         frames = frames[: count * h * w * 3].reshape(count, h, w, 3)
-        writer = cv2.VideoWriter(str(self.folder / "camera.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                 float(self.control_hz), (w, h))
-        for frame in frames:
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-        writer.release()
+        write_video(self.folder / "camera.mp4", frames, self.control_hz, (w, h))
 
 
 def read_steps(folder: Path | str) -> dict[str, np.ndarray]:

@@ -21,7 +21,7 @@ import threading
 import time
 from typing import Any
 
-from hypergoal.cli_util import EXIT_OK, run_cli
+from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_SAFETY_STOP, EXIT_USAGE, make_parser, parse_args, run_cli
 from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm_config import ArmConfig, load_arm_config, require
 from hypergoal.errors import ConfigError, HypergoalError
@@ -185,11 +185,16 @@ class Bridge:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hypergoal-bridge", description="The simulated arm as a separate process.")
+    p = make_parser("hypergoal-bridge", "The simulated arm as a separate process.",
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_SAFETY_STOP),
+                    meanings={EXIT_OK: "stopped with Ctrl-C or SIGTERM",
+                              EXIT_SAFETY_STOP: "the simulator or a transport failed while serving"},
+                    log_level="INFO", json_option=False)
     p.add_argument("--transport", required=True, choices=TRANSPORTS, help="how joints travel (camera: Zenoh)")
     p.add_argument("--robot-id", help="override the arm config's robot_id (Zenoh keys hypergoal/<ID>/...)")
-    p.add_argument("--task", default="pick_place", choices=list(TASKS))
-    p.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
+    p.add_argument("--task", default="pick_place", choices=list(TASKS), help="the scene's task (default pick_place)")
+    p.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES),
+                   help="scene randomisation: d0 fixed layout, d1 and d2 wider (default d0)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     p.add_argument("--config", help="arm config YAML (default: config/robots/<transport>.yaml)")
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
@@ -199,8 +204,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def _main(argv: list[str] | None) -> int:
-    args = parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s hypergoal-bridge: %(message)s")
+    args = parse_args(parser(), argv)
     config = load_arm_config(args.config or args.transport, robot_id=args.robot_id)
     if config.driver != args.transport:
         raise ConfigError(f"{config.path} is a {config.driver} arm config; pass one for --transport {args.transport}.")

@@ -16,25 +16,33 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hypergoal.cli_util import EXIT_EXPERT_FAILED, EXIT_OK, print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_EXPERT_FAILED, EXIT_OK, EXIT_USAGE, add_common_options, make_parser,
+                                 parse_args, print_summary, run_cli)
 from hypergoal.errors import HypergoalError
+from hypergoal.video import write_video
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
 
 DEMO_UPSCALE = 4  # the demo video shows each camera pixel as a DEMO_UPSCALE x DEMO_UPSCALE block
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hypergoal-sim", description="The simulated tabletop's own commands.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = make_parser("hypergoal-sim", "The simulated tabletop's own commands.",
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_EXPERT_FAILED),
+                    meanings={EXIT_EXPERT_FAILED: "demo: the scripted expert did not finish its task (the video is "
+                                                  "written)"}, json_option=False)
+    sub = p.add_subparsers(dest="command", required=True,
+                           help="goal or demo (hypergoal-sim COMMAND --help lists its options)")
     for name, help_text in (("goal", "write goal.png + goal.json for a scene"),
                             ("demo", "run the scripted expert on a scene and write an MP4")):
-        s = sub.add_parser(name, help=help_text)
-        s.add_argument("--task", required=True, choices=list(TASKS))
-        s.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES))
+        s = sub.add_parser(name, help=help_text, description=help_text, epilog=p.epilog,
+                           formatter_class=p.formatter_class)
+        s.add_argument("--task", required=True, choices=list(TASKS), help="the simulated task")
+        s.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES),
+                       help="scene randomisation: d0 fixed layout, d1 and d2 wider (default d0)")
         s.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
         s.add_argument("--out", type=Path, required=True, help=f"{'PNG' if name == 'goal' else 'MP4'} file to write")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
-        s.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+        add_common_options(s)
     return p
 
 
@@ -83,8 +91,8 @@ def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
 
 
 def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
-    """Run the expert on the scene and write the camera frames (upscaled ``DEMO_UPSCALE`` times) as an MP4 at the
-    control rate; returns the summary (see ``--json``)."""
+    """Run the expert on the scene and write the camera frames (upscaled ``DEMO_UPSCALE`` times) as an MP4 (VP9,
+    plays in a web browser) at the control rate; returns the summary (see ``--json``)."""
     from hypergoal.sim_bridge.episode import run_expert_episode
     from hypergoal.sim_bridge.sim_arm import SimArm
 
@@ -94,22 +102,15 @@ def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
         fps = arm.cfg.control_hz
     tmp = out.with_name(f".{out.name}.partial.mp4")
     h, w = ep.images.shape[1:3]
-    video = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (DEMO_UPSCALE * w, DEMO_UPSCALE * h))
-    if not video.isOpened():
-        raise HypergoalError(f"OpenCV cannot write an MP4 video at {tmp}; check that its folder is writable and "
-                             f"that opencv-python-headless is installed.")
     block = np.ones((DEMO_UPSCALE, DEMO_UPSCALE, 1), dtype=np.uint8)
-    for frame in ep.images:
-        big = np.kron(frame, block)
-        video.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
-    video.release()
+    write_video(tmp, (np.kron(frame, block) for frame in ep.images), fps, (DEMO_UPSCALE * w, DEMO_UPSCALE * h))
     os.replace(tmp, out)
     return {"out": str(out), "task": task, "difficulty": difficulty, "seed": seed, "success": ep.succeeded,
             "steps": ep.num_samples}
 
 
 def _main(argv: list[str] | None) -> int:
-    args = parser().parse_args(argv)
+    args = parse_args(parser(), argv)
     if args.command == "goal":
         s = write_goal(args.task, args.difficulty, args.seed, args.out, force=args.force)
         lines = [(f"goal of {args.task} {args.difficulty} seed {args.seed} (target {s['target']}) -> {s['out']}, "

@@ -16,7 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, positive_int, print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
+                                 positive_int, print_summary, run_cli)
 from hypergoal.errors import HypergoalError
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
@@ -51,9 +52,13 @@ def _fraction(text: str) -> float:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hypergoal-collect", description=__doc__.splitlines()[0])
-    p.add_argument("--task", required=True, choices=list(TASKS))
-    p.add_argument("--difficulty", required=True, choices=list(DIFFICULTIES))
+    p = make_parser("hypergoal-collect", __doc__.splitlines()[0],
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED),
+                    meanings={EXIT_OK: "done: --out holds every demo",
+                              EXIT_INTERRUPTED: "stopped with Ctrl-C; --out holds the demos finished so far"})
+    p.add_argument("--task", required=True, choices=list(TASKS), help="the simulated task to demonstrate")
+    p.add_argument("--difficulty", required=True, choices=list(DIFFICULTIES),
+                   help="scene randomisation: d0 fixed layout, d1 and d2 wider")
     p.add_argument("--episodes", required=True, type=positive_int, help="number of demos to store")
     p.add_argument("--seed", type=int, default=0, help="first scene seed (default 0)")
     p.add_argument("--out", required=True, type=Path, help="HDF5 file to write")
@@ -69,7 +74,6 @@ def parser() -> argparse.ArgumentParser:
                    help="fraction of demos whose first grasp closes beside the object (expert.miss_offset_m) and "
                         "is then retried; those missed actions are stored with imitate = 0 (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
-    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
 
 
@@ -183,7 +187,7 @@ def _finish(writer, task: str, difficulty: str, episodes: int, seed: int, attemp
 
 
 def _main(argv: list[str] | None) -> int:
-    args = parser().parse_args(argv)
+    args = parse_args(parser(), argv)
     try:
         summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out,
                           workers=args.workers, ray_address=args.ray,
