@@ -19,16 +19,12 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from hypergoal.formats.cache import is_lerobot_folder
 from hypergoal.formats.keys import FormatError
 from hypergoal.formats.video import decode_segment
 
 SUPPORTED_MAJOR = "v3"
 CAMERA_DTYPES = ("video", "image")
-
-
-def is_lerobot_folder(path: Path) -> bool:
-    """Whether ``path`` is a folder with a LeRobot ``meta/info.json``."""
-    return Path(path).is_dir() and (Path(path) / "meta" / "info.json").is_file()
 
 
 @dataclass(frozen=True)

@@ -103,6 +103,7 @@ run = Command("hypergoal-run", "hypergoal.runtime.cli:main")  # --robot sim need
 estop = Command("hypergoal-estop", "hypergoal.drivers.estop:main")
 evaluate = Command("hypergoal-eval", "hypergoal.evaluation.evaluate:main", needs="sim")
 grid = Command("hypergoal-grid", "hypergoal.evaluation.grid:main", needs="sim")
+dataset = Command("hypergoal-dataset", "hypergoal.formats.cli:main", needs="formats")
 
 #: every command, by its name on the command line
-COMMANDS = {c.name: c for c in (collect, sim, bridge, train, export, run, estop, evaluate, grid)}
+COMMANDS = {c.name: c for c in (collect, sim, bridge, train, export, run, estop, evaluate, grid, dataset)}

@@ -13,7 +13,8 @@ from hypergoal.training.models.config import VARIANTS
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hypergoal-train", description=__doc__.splitlines()[0])
-    p.add_argument("--data", required=True, nargs="+", type=Path, help="one or more demo HDF5 files")
+    p.add_argument("--data", required=True, nargs="+", type=Path,
+                   help="one or more demo HDF5 files or LeRobot dataset folders")
     p.add_argument("--out", required=True, type=Path, help="checkpoint to write (e.g. run/model.pt)")
     p.add_argument("--variant", choices=VARIANTS, help="overrides the config's model.variant")
     p.add_argument("--config", type=Path, help="training YAML (default: config/train/default.yaml)")
@@ -39,6 +40,9 @@ def _main(argv: list[str] | None) -> int:
         raise HypergoalError("--encoder-from and --pretrain-from both name an encoder to start from; pass one.")
     if args.out.exists() and not (args.resume or args.force):
         raise HypergoalError(f"{args.out} already exists; pass --resume to continue it or --force to start over.")
+    from hypergoal.formats.cache import demo_file
+
+    args.data = [demo_file(path) for path in args.data]  # a LeRobot folder: its cached HDF5 conversion
     from hypergoal.training.config import load_train_config
     from hypergoal.training.trainer import Trainer
 
