@@ -21,7 +21,7 @@ from hypergoal.digests import signing_key
 from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
 from hypergoal.export.graphs import FULL_PRECISION, build_graph
-from hypergoal.export.heldout import load_held_out, training_env
+from hypergoal.export.heldout import load_held_out, parity_demos, training_env
 from hypergoal.export.onnx_io import (DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec,
                                      store_weights_fp16)
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
@@ -31,10 +31,10 @@ from hypergoal.runtime.sessions import open_session
 from hypergoal.training.checkpoint import load_checkpoint
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import NormStats
+from hypergoal.training.goal_threshold import CALIBRATION_DEMOS
 from hypergoal.training.trainer import build_policy
 
 PARITY_SAMPLES = 64
-CALIBRATION_DEMOS = 60  # spread over the validation split: every difficulty gets its start scenes as negatives
 #: --int8 refuses a bundle whose joint targets move further than this from the fp32 model's [rad]
 INT8_MAX_JOINT_ERROR_RAD = 0.01
 #: --fp16 (weights stored as float16, computed in float32) refuses a bundle whose joint targets move further [rad]
@@ -159,10 +159,16 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
     if stats.action_mean.shape[0] != arm.n_joints + 1:
         raise ExportError(f"the model acts on {stats.action_mean.shape[0]} values but the {arm.name} arm takes "
                           f"{arm.n_joints} joint targets + 1 gripper command; export for the arm it was trained on.")
+    if stats.proprio_mean.shape[0] != arm.n_joints + 1:
+        raise ExportError(f"the model reads {stats.proprio_mean.shape[0]} proprioception values but the {arm.name} "
+                          f"arm reports {arm.n_joints} joint positions + 1 gripper opening; retrain it on data of "
+                          f"that arm.")
     summary = ckpt.get("data_summary", {})
-    envs = training_env(summary.get("files", []))
+    envs = training_env(summary)
     demos = load_held_out(summary, cfg.data, CALIBRATION_DEMOS)
-    image_shape = demos[0].images.shape[1:] if demos else _source_image_shape(envs)
+    calibrate.require_goal_threshold(ckpt, checkpoint, demos, epsilon)
+    parity_from = parity_demos(ckpt, checkpoint, demos, log)
+    image_shape = parity_from[0].images.shape[1:] if parity_from else _source_image_shape(envs)
     factor = _resize_factor(cfg, image_shape)
 
     staging = out.parent / f".{out.name}.partial-{os.getpid()}"
@@ -184,7 +190,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             module = build_graph(role, policy, crop_px=cfg.data.crop_px, factor=factor)
             export_graph(module, role, example_inputs(role, **dims), path, opset=opset, metadata=meta, dynamo=dynamo)
             fp32_paths[role] = path
-        samples = parity.make_samples(demos, stats, image_shape, PARITY_SAMPLES)
+        samples = parity.make_samples(parity_from, stats, image_shape, PARITY_SAMPLES)
         reference = parity.torch_reference(policy, cfg.data, stats, samples)
         layout = policy.layout if policy.uses_theta else None
         report = {"samples": samples.source,
@@ -214,20 +220,9 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
                 raise ExportError(f"{what} moves joint targets by up to {report[kind]['joint_max_abs_rad']:.3f} rad, "
                                   f"more than the {limit} rad allowed; export in fp32 (without --{kind}) instead.")
 
-        calibration = None
-        if demos:
-            encoder = open_session(fp32_paths["encoder"])
-            calibration = calibrate.calibrate(lambda im: encoder.run(None, {"image": im})[0], demos, arm.n_joints)
-        eps = epsilon if epsilon is not None else (calibration or {}).get("epsilon")
-        if calibration:
-            log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos: "
-                f"accuracy {calibration['accuracy']:.3f}, recall {calibration['recall']:.3f} "
-                f"({calibration['positives']} goal / {calibration['negatives']} non-goal frames)")
-        if epsilon is not None:
-            log(f"goal threshold: epsilon {epsilon} as given by --epsilon")
-        elif eps is None:
-            log("goal threshold: not calibrated (the training demos are not at hand); goal detection is off "
-                "until the bundle is exported with --epsilon or next to its demos")
+        encoder = open_session(fp32_paths["encoder"])
+        eps, calibration, eps_source = calibrate.goal_threshold(
+            ckpt, checkpoint, demos, lambda im: encoder.run(None, {"image": im})[0], epsilon, arm.n_joints, log)
 
         for role in roles:
             graphs[role] = {"file": fp32_paths[role].name, **graph_io_spec(fp32_paths[role]),
@@ -257,8 +252,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             "policy_input": ["latent_prev", "latent_current", "proprio_embed_prev", "proprio_embed"],
             "theta": policy.layout.to_dict() if policy.uses_theta else None,
             "goal": {"epsilon": eps, "metric": "euclidean", "hold_ticks": DEFAULT_GOAL_HOLD_TICKS,
-                     "epsilon_source": ("--epsilon" if epsilon is not None else
-                                        "held-out demos" if eps is not None else None),
+                     "epsilon_source": eps_source,
                      "calibration": calibration,
                      "latent_distance_max": latent_distance_max(policy, reference["latent"])},
             "robot": _robot_section(arm),

@@ -1,77 +1,64 @@
-"""Goal threshold epsilon: "done" when the latent distance d(z_t, z_goal) < epsilon (DESIGN §2).
+"""The goal threshold epsilon a bundle gets ("done" when d(z_t, z_goal) < epsilon; the rules are in
+training/goal_threshold.py).
 
-Calibrated on held-out demos with each demo's final frame as its goal image. A frame is a positive when the task
-is done (the stored success signal) and the arm is at rest where it ends (every joint within
-``SETTLE_TOLERANCE_RAD`` of its final position): what the goal image shows. A frame is a negative while the task is
-not done -- the hardest are the first frames, the arm at home as in the goal image but the objects where the scene
-started. Frames in between (done, arm still on its way home) are left out: with them as positives (a 0.05 rad
-tolerance) the threshold on stack sat above those first frames and the runtime said "goal" before the arm moved.
-Without a stored success signal the last ``FALLBACK_TAIL`` of each demo are the positives and its first half the
-negatives.
-
-epsilon maximises balanced accuracy (mean of recall and specificity); where several thresholds tie, it is the
-middle of the tied range, which leaves the widest margin on both sides.
+In order: ``--epsilon`` when given; else the threshold the checkpoint carries (calibrated at the end of training
+on its validation demos); else, for a checkpoint written before checkpoints carried one, a calibration on its
+validation demos when their files are readable here, with the bundle's own encoder graph. A bundle never leaves
+goal detection off silently: without any of these the export is refused with the fix.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
-from hypergoal.export.heldout import HeldOutDemo
+from hypergoal.errors import HypergoalError
+from hypergoal.training.goal_threshold import HeldOutDemo, calibrate, choose_epsilon, demo_labels
 
-SETTLE_TOLERANCE_RAD = 0.02
-FALLBACK_TAIL = 0.05
+__all__ = ["GoalThresholdError", "calibrate", "choose_epsilon", "demo_labels", "goal_threshold",
+           "require_goal_threshold"]
 
-
-def demo_distances(encode, demo: HeldOutDemo, batch: int = 64) -> np.ndarray:
-    """d(z_t, z_final) (T,) for every frame, ``encode`` mapping images (B, H, W, 3) uint8 -> (B, Z)."""
-    z = np.concatenate([encode(demo.images[i:i + batch]) for i in range(0, len(demo.images), batch)])
-    return np.linalg.norm(z - z[-1], axis=1)
+#: what goal.epsilon_source says for a threshold calibrated on held-out demos (carried or computed here)
+FROM_DEMOS, FROM_OPTION = "held-out demos", "--epsilon"
 
 
-def demo_labels(demo: HeldOutDemo, joints: int) -> np.ndarray:
-    """Per frame (T,) int8: 1 goal reached, 0 not reached, -1 left out."""
-    labels = np.full(len(demo.images), -1, np.int8)
-    if demo.success is None:
-        tail = max(1, int(round(FALLBACK_TAIL * len(labels))))
-        labels[-tail:] = 1
-        labels[: len(labels) // 2] = 0
-        return labels
-    settled = np.max(np.abs(demo.proprio[:, :joints] - demo.proprio[-1, :joints]), axis=1) <= SETTLE_TOLERANCE_RAD
-    labels[~demo.success] = 0
-    labels[demo.success & settled] = 1
-    return labels
+class GoalThresholdError(HypergoalError):
+    """The bundle would get no goal threshold (exit code 1)."""
 
 
-def choose_epsilon(distances: np.ndarray, labels: np.ndarray) -> dict:
-    """epsilon and its frame-level accuracy, recall, specificity from distances (N,) and labels (N,) in {0, 1}."""
-    pos, neg = distances[labels == 1], distances[labels == 0]
-    if len(pos) == 0 or len(neg) == 0:
-        raise ValueError("calibration needs both goal and non-goal frames")
-    candidates = np.unique(np.concatenate([pos, neg]))
-    # threshold between consecutive distinct distances: d < eps counts as "done"
-    cuts = np.concatenate([[candidates[0] * 0.5], (candidates[:-1] + candidates[1:]) / 2, [candidates[-1] * 1.5]])
-    recall = (pos[None, :] < cuts[:, None]).mean(1)
-    specificity = (neg[None, :] >= cuts[:, None]).mean(1)
-    balanced = (recall + specificity) / 2
-    best = np.flatnonzero(balanced >= balanced.max() - 1e-12)
-    eps = float((cuts[best[0]] + cuts[best[-1]]) / 2)
-    tp, tn = float((pos < eps).sum()), float((neg >= eps).sum())
-    return {"epsilon": eps, "accuracy": (tp + tn) / (len(pos) + len(neg)), "recall": tp / len(pos),
-            "specificity": tn / len(neg), "balanced_accuracy": float(balanced.max()),
-            "positives": int(len(pos)), "negatives": int(len(neg)),
-            "goal_distance_median": float(np.median(pos)), "non_goal_distance_median": float(np.median(neg))}
-
-
-def calibrate(encode, demos: list[HeldOutDemo], joints: int) -> dict | None:
-    """The calibration report (see :func:`choose_epsilon`) over ``demos``, or None without usable demos."""
-    distances, labels = [], []
-    for demo in demos:
-        distances.append(demo_distances(encode, demo))
-        labels.append(demo_labels(demo, joints))
+def require_goal_threshold(ckpt: dict, path: Path, demos: list[HeldOutDemo], epsilon: float | None) -> None:
+    """Refuse, before anything is exported, a checkpoint that yields no epsilon (see the module docstring)."""
+    if epsilon is not None:
+        return
+    fix = "pass --epsilon E (bench/epsilon_closed_loop.py picks one from rollouts in the simulator)"
+    if "goal_calibration" in ckpt:
+        if ckpt["goal_calibration"] is None:
+            raise GoalThresholdError(f"{path} carries no goal threshold because its training had no validation "
+                                     f"demos with goal and non-goal frames to calibrate on; {fix}.")
+        return
     if not demos:
-        return None
-    d, y = np.concatenate(distances), np.concatenate(labels)
-    if not ((y == 1).any() and (y == 0).any()):
-        return None
-    return {**choose_epsilon(d, y), "demos": len(demos)}
+        files = ", ".join(ckpt.get("data_summary", {}).get("files", [])) or "none recorded"
+        raise GoalThresholdError(f"{path} carries no goal threshold (it was written before checkpoints carried one) "
+                                 f"and its validation demos ({files}) are not readable here; export it from the "
+                                 f"folder it was trained in or next to those files, or {fix}.")
+
+
+def goal_threshold(ckpt: dict, path: Path, demos: list[HeldOutDemo], encode, epsilon: float | None,
+                   joints: int, log=print) -> tuple[float, dict | None, str]:
+    """(epsilon, calibration report or None, epsilon_source) for the bundle; ``encode`` maps camera images
+    (B, H, W, 3) uint8 -> latents (B, Z) and is used only when the checkpoint carries no calibration."""
+    require_goal_threshold(ckpt, path, demos, epsilon)
+    calibration = ckpt.get("goal_calibration")
+    where = "carried by the checkpoint"
+    if calibration is None and demos:
+        calibration, where = calibrate(encode, demos, joints), "read here"
+    if epsilon is not None:
+        log(f"goal threshold: epsilon {epsilon} as given by --epsilon")
+        return float(epsilon), calibration, FROM_OPTION
+    if calibration is None:
+        raise GoalThresholdError(f"the validation demos of {path} hold no frames where the task is done, or none "
+                                 f"where it is not, to calibrate the goal threshold on; pass --epsilon E "
+                                 f"(bench/epsilon_closed_loop.py picks one from rollouts in the simulator).")
+    log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos ({where}): "
+        f"accuracy {calibration['accuracy']:.3f}, recall {calibration['recall']:.3f} "
+        f"({calibration['positives']} goal / {calibration['negatives']} non-goal frames)")
+    return float(calibration["epsilon"]), dict(calibration), FROM_DEMOS

@@ -1,33 +1,28 @@
-"""Held-out demos named by a checkpoint (its validation split), read at the camera's resolution for the parity
-check and the goal-threshold calibration."""
+"""Held-out demos named by a checkpoint (its validation split), for the parity check and the goal-threshold
+calibration: read from the training files when they are at hand, else the frames the checkpoint carries."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from hypergoal.training.checkpoint import unpack_held_out
 from hypergoal.training.data import DataConfig
+from hypergoal.training.goal_threshold import HeldOutDemo, spread
+
+__all__ = ["HeldOutDemo", "carried_held_out", "load_held_out", "parity_demos", "spread", "training_env"]
 
 
-@dataclass(frozen=True)
-class HeldOutDemo:
-    """One validation demo: images (T, H, W, 3) uint8 as the camera gave them, proprio (T, J+G) [rad, opening],
-    success (T,) bool from the stored ``rewards`` or None when the file has none."""
-
-    name: str
-    images: np.ndarray
-    proprio: np.ndarray
-    success: np.ndarray | None
-
-
-def training_env(files: list[str]) -> list[dict]:
-    """``env_kwargs`` of every readable training file (task, difficulty, control_hz, image_size, ...)."""
+def training_env(summary: dict) -> list[dict]:
+    """``env_kwargs`` of every training file (task, difficulty, control_hz, image_size, ...): as the checkpoint's
+    data summary carries them, or read from the files still readable here (checkpoints that do not carry them)."""
+    if "env_kwargs" in summary:
+        return [dict(env) for env in summary["env_kwargs"]]
     envs = []
-    for file in files:
+    for file in summary.get("files", []):
         try:
             with h5py.File(file, "r") as f:
                 envs.append(json.loads(f["data"].attrs["env_args"]).get("env_kwargs", {}))
@@ -36,19 +31,9 @@ def training_env(files: list[str]) -> list[dict]:
     return envs
 
 
-def spread(names: list[str], count: int) -> list[str]:
-    """``count`` names evenly spaced over ``names`` (all of them when there are fewer), in order.
-
-    The validation split is listed file by file, so its first names are all from the first file (the easiest
-    difficulty); evenly spaced ones cover every file the model was trained on."""
-    if len(names) <= count:
-        return list(names)
-    return [names[i] for i in np.linspace(0, len(names) - 1, count).round().astype(int)]
-
-
 def load_held_out(summary: dict, cfg: DataConfig, max_demos: int) -> list[HeldOutDemo]:
     """Up to ``max_demos`` of the checkpoint's validation demos, spread over its files, whose files are still
-    readable here."""
+    readable here, at the camera's resolution."""
     demos = []
     for label in spread(summary.get("valid_demo_names", []), max_demos):
         file, _, demo = label.rpartition(":")
@@ -61,9 +46,36 @@ def load_held_out(summary: dict, cfg: DataConfig, max_demos: int) -> list[HeldOu
                 images = obs[cfg.image_key][()]
                 proprio = np.concatenate([np.asarray(obs[k][()], np.float32).reshape(len(images), -1)
                                           for k in (cfg.joint_key, cfg.gripper_key)], axis=1)
-                success = np.asarray(group["rewards"][()]) > 0.5 if "rewards" in group else None
+                success = np.asarray(group["rewards"][()]).reshape(-1) > 0.5 if "rewards" in group else None
         except (OSError, KeyError):
             continue
         if len(images) >= 2:
             demos.append(HeldOutDemo(label, images, proprio, success))
     return demos
+
+
+def carried_held_out(ckpt: dict) -> list[HeldOutDemo]:
+    """The held-out frames the checkpoint carries (a few frames of a few validation demos, first to last), as
+    demos without a success signal; [] for a checkpoint that carries none."""
+    demos = []
+    for raw in ckpt.get("held_out_frames") or []:
+        name, images, proprio = unpack_held_out(raw)
+        if len(images) >= 2:
+            demos.append(HeldOutDemo(name, images, proprio, None))
+    return demos
+
+
+def parity_demos(ckpt: dict, path: Path, demos: list[HeldOutDemo], log=print) -> list[HeldOutDemo]:
+    """What the parity check samples from: the validation demos read here, else the frames the checkpoint
+    carries, else [] (random inputs, with a warning that names why)."""
+    if demos:
+        return demos
+    carried = carried_held_out(ckpt)
+    if carried:
+        log(f"parity check on the held-out frames {path.name} carries ({sum(len(d.images) for d in carried)} frames "
+            f"of {len(carried)} validation demos; their files are not readable here)")
+        return carried
+    log(f"warning: the parity check runs on random inputs: {path} carries no held-out frames (it was written "
+        f"before checkpoints carried them) and its validation demos are not readable here; export it where its "
+        f"training files are for a check on real frames.")
+    return []

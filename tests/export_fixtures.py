@@ -8,7 +8,7 @@ import torch
 from hypergoal.training.checkpoint import save_checkpoint
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import DataConfig, DemoStore, NormStats
-from hypergoal.training.trainer import build_policy
+from hypergoal.training.trainer import build_policy, calibrate_goal, held_out_payload
 from tests.train_fixtures import TINY_CONFIG
 
 
@@ -20,10 +20,11 @@ def tiny_config(variant: str, model: dict | None = None, **data) -> TrainConfig:
 
 
 def make_checkpoint(path: Path, variant: str, demos: Path | None = None, *, seed: int = 0,
-                    model: dict | None = None, **data) -> Path:
+                    model: dict | None = None, carry: bool = True, **data) -> Path:
     """A checkpoint of ``variant`` with random weights (``model``: model settings over the tiny ones); with
-    ``demos`` its data summary names that file's validation split (so export can run its parity check and
-    calibration on real frames)."""
+    ``demos`` its data summary names that file's validation split and, with ``carry``, it carries what a finished
+    training run carries (held-out frames, the goal threshold calibrated on that split); ``carry=False`` writes a
+    checkpoint as versions before those keys wrote them (the export then reads the demo files)."""
     cfg = tiny_config(variant, model, **data)
     torch.manual_seed(seed)
     if demos is not None:
@@ -44,9 +45,13 @@ def make_checkpoint(path: Path, variant: str, demos: Path | None = None, *, seed
                 p.fill_(0.05)
             elif "heads" in name and name.endswith("weight"):
                 p.normal_(0.0, 0.05)
+    carried = {}
+    if demos is not None and carry:
+        carried = {"robot": "panda", "held_out_frames": held_out_payload(store),
+                   "goal_calibration": calibrate_goal(policy, store, joints=7)}
     save_checkpoint(path, {"config": cfg.to_dict(), "variant": variant, "seed": seed,
                            "state_dict": policy.state_dict(), "norm_stats": stats.to_dict(), "dims": dims,
-                           "data_summary": summary, "progress": {"stage": 3, "epoch": 0, "step": 0}})
+                           "data_summary": summary, "progress": {"stage": 3, "epoch": 0, "step": 0}, **carried})
     return path
 
 

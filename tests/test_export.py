@@ -12,8 +12,9 @@ import torch
 import yaml
 
 from hypergoal.export.bundle import export_bundle
-from hypergoal.export.calibrate import SETTLE_TOLERANCE_RAD, choose_epsilon, demo_labels
+from hypergoal.export.calibrate import GoalThresholdError, choose_epsilon, demo_labels
 from hypergoal.export.heldout import HeldOutDemo, spread
+from hypergoal.training.goal_threshold import SETTLE_TOLERANCE_RAD
 from hypergoal.manifest import FORMAT_VERSION, VARIANT_GRAPHS, BundleError, read_manifest, sha256_file
 from hypergoal.runtime.sessions import open_session
 from hypergoal.theta import mlp_forward
@@ -140,7 +141,7 @@ def test_a_changed_byte_or_a_missing_file_is_refused(bundles, tmp_path):
 def test_encoder_graph_reproduces_the_training_pixels_at_factor_4(tmp_path):
     """128 px frames into a 32 px model: the graph's block mean must equal training's preprocessing exactly."""
     ckpt = make_checkpoint(tmp_path / "m.pt", "goal")  # no demos: the camera size comes from config/sim.yaml
-    export_bundle(ckpt, tmp_path / "b", **QUIET)
+    export_bundle(ckpt, tmp_path / "b", epsilon=1e-6, **QUIET)
     cfg, policy, _ = _torch_policy(ckpt)
     images = np.random.default_rng(1).integers(0, 256, (6, 128, 128, 3), dtype=np.uint8)
     z = open_session(tmp_path / "b" / "encoder.onnx").run(None, {"image": images})[0]
@@ -151,7 +152,7 @@ def test_encoder_graph_reproduces_the_training_pixels_at_factor_4(tmp_path):
 
 def test_a_learned_keypoint_temperature_is_exported_with_the_encoder(tmp_path):
     ckpt = make_checkpoint(tmp_path / "m.pt", "gcbc", model={"encoder_keypoint_temperature": 6.0})
-    export_bundle(ckpt, tmp_path / "b", **QUIET)
+    export_bundle(ckpt, tmp_path / "b", epsilon=1e-6, **QUIET)
     cfg, policy, _ = _torch_policy(ckpt)
     assert float(policy.encoder.log_keypoint_temperature.detach().exp()) == pytest.approx(6.0)
     images = np.random.default_rng(2).integers(0, 256, (4, 128, 128, 3), dtype=np.uint8)
@@ -164,14 +165,14 @@ def test_a_learned_keypoint_temperature_is_exported_with_the_encoder(tmp_path):
     assert np.abs(z - plain.numpy()).max() > 1e-2
 
 
-def test_without_demos_parity_uses_random_inputs_and_epsilon_stays_unset(tmp_path):
+def test_without_demos_or_carried_frames_epsilon_is_required_and_parity_uses_random_inputs(tmp_path):
     ckpt = make_checkpoint(tmp_path / "m.pt", "full")
-    result = export_bundle(ckpt, tmp_path / "b", **QUIET)
+    with pytest.raises(GoalThresholdError, match="carries no goal threshold"):
+        export_bundle(ckpt, tmp_path / "b", **QUIET)
+    assert not (tmp_path / "b").exists()
+    result = export_bundle(ckpt, tmp_path / "b", epsilon=1e-3, **QUIET)
     assert result.parity["samples"].startswith("random inputs")
-    assert result.epsilon is None and read_manifest(tmp_path / "b").raw["goal"]["epsilon"] is None
-    assert read_manifest(tmp_path / "b").raw["goal"]["epsilon_source"] is None
-    result = export_bundle(ckpt, tmp_path / "b", force=True, epsilon=0.7, **QUIET)
-    assert read_manifest(tmp_path / "b").epsilon == 0.7
+    assert read_manifest(tmp_path / "b").epsilon == 1e-3
     assert read_manifest(tmp_path / "b").raw["goal"]["epsilon_source"] == "--epsilon"
 
 
@@ -310,7 +311,7 @@ def test_non_empty_out_needs_force(tmp_path):
     (out / "keep.txt").write_text("mine")
     _assert_refused(_cli(ckpt, out), out, "pass --force")
     assert (out / "keep.txt").read_text() == "mine"
-    proc = _cli(ckpt, out, "--force", "--json")
+    proc = _cli(ckpt, out, "--force", "--json", "--epsilon", "1e-6")
     assert proc.returncode == 0, proc.stderr
     summary = yaml.safe_load(proc.stdout.strip().splitlines()[-1])
     assert summary["variant"] == "goal" and not (out / "keep.txt").exists()

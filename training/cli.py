@@ -6,13 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
+                                 print_summary, run_cli)
 from hypergoal.errors import HypergoalError
 from hypergoal.training.models.config import VARIANTS
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hypergoal-train", description=__doc__.splitlines()[0])
+    p = make_parser("hypergoal-train", __doc__.splitlines()[0],
+                    codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED),
+                    meanings={EXIT_OK: "trained: the checkpoint is written"},
+                    log_level="INFO")
     p.add_argument("--data", required=True, nargs="+", type=Path,
                    help="one or more demo HDF5 files or LeRobot dataset folders")
     p.add_argument("--out", required=True, type=Path, help="checkpoint to write (e.g. run/model.pt)")
@@ -20,19 +24,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="training YAML (default: config/train/default.yaml)")
     p.add_argument("--epochs", type=int, help="epochs of the policy stage (b), overriding the config")
     p.add_argument("--max-steps", type=int, help="cap on optimiser steps per stage (quick runs)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed: weights, sampling, augmentation (default 0)")
     p.add_argument("--resume", action="store_true", help="continue the run saved at --out")
     p.add_argument("--encoder-from", type=Path, help="skip encoder pretraining: take the encoder of this checkpoint")
     p.add_argument("--pretrain-from", type=Path,
                    help="start encoder pretraining from this checkpoint's encoder and run the config's "
                         "pretrain_epochs more (a longer-pretrained encoder without starting over)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out without --resume")
-    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     return p
 
 
 def _main(argv: list[str] | None) -> int:
-    args = parser().parse_args(argv)
+    args = parse_args(parser(), argv)
     for value, name in ((args.epochs, "--epochs"), (args.max_steps, "--max-steps")):
         if value is not None and value < 1:
             raise HypergoalError(f"{name} must be at least 1, got {value}.")

@@ -8,6 +8,7 @@ images (or cached latents) itself with the returned indices. Numpy only: no torc
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import ExitStack
@@ -20,10 +21,13 @@ import h5py
 import numpy as np
 
 from hypergoal.errors import HypergoalError
+from hypergoal.training.goal_threshold import spread
 
 CONTEXT_FRAMES = 2  # the policy sees frames t-1 and t (DESIGN §2: context L = 2)
 STD_FLOOR = 1e-3  # a dimension that never moves (a gripper left open) normalises to 0 instead of dividing by 0
 SPLITS = ("train", "valid")
+HELD_OUT_DEMOS = 4  # validation demos whose frames a checkpoint carries for the export's parity check
+HELD_OUT_FRAMES = 8  # frames of each, evenly spaced from first to last
 _DEMO_NAME = re.compile(r"demo_(\d+)")
 
 
@@ -44,7 +48,9 @@ class DataConfig:
     pretrained (e.g. positions [m], grasp flag), flattened per frame. ``image_size_px``: side of the square
     training image [px]. ``crop_px``: (top, left, height, width) [source px] cut out before the resize, or None for
     the whole frame. ``context``: frames the policy sees (t-1, t). ``chunk``: future actions per sample.
-    ``valid_fraction``: share of demos held out for validation, chosen by ``split_seed``.
+    ``valid_fraction``: share of demos held out for validation, chosen by ``split_seed``, for the files without
+    robomimic split masks; ``split_from_masks``: a file's ``mask/train`` and ``mask/valid`` decide its split (false:
+    every file is split by ``valid_fraction``).
     """
 
     image_key: str = "agentview_image"
@@ -57,6 +63,7 @@ class DataConfig:
     chunk: int = 8
     valid_fraction: float = 0.1
     split_seed: int = 0
+    split_from_masks: bool = True
 
     def __post_init__(self) -> None:
         for name in ("image_key", "joint_key", "gripper_key"):
@@ -75,6 +82,8 @@ class DataConfig:
         if self.context != CONTEXT_FRAMES or not _is_int(self.context):
             raise DataError(f"data config context must be {CONTEXT_FRAMES} (the policy sees frames t-1 and t), "
                             f"got {self.context!r}.")
+        if not isinstance(self.split_from_masks, bool):
+            raise DataError(f"data config split_from_masks must be true or false, got {self.split_from_masks!r}.")
         fraction = self.valid_fraction
         if not isinstance(fraction, float) or not 0.0 <= fraction < 1.0:
             raise DataError(f"data config valid_fraction must be a number in [0, 1), got {fraction!r}.")
@@ -254,6 +263,108 @@ def _split_by_demo(num_demos: int, valid_fraction: float, seed: int) -> np.ndarr
     return is_valid
 
 
+def read_masks(file: h5py.File, path: Path) -> dict[str, list[str]]:
+    """The robomimic split masks of ``file``: split ("train", "valid") -> demo names, for the masks it has.
+
+    Refuses a mask that is not a list of names, names a demo the file does not hold, or shares a demo with the
+    other split."""
+    group = file.get("mask")
+    if group is None:
+        return {}
+    if not isinstance(group, h5py.Group):
+        raise DataError(f"'mask' of {path} is not a group of demo-name lists; delete it or write mask/train and "
+                        f"mask/valid as robomimic does.")
+    demos = file.get("data")
+    held = set(demos.keys()) if isinstance(demos, h5py.Group) else set()
+    masks = {}
+    for split in SPLITS:
+        dataset = group.get(split)
+        if dataset is None:
+            continue
+        if not isinstance(dataset, h5py.Dataset) or dataset.ndim != 1 or dataset.dtype.kind not in "SUO":
+            what = f"{dataset.dtype} {dataset.shape}" if isinstance(dataset, h5py.Dataset) else "a group"
+            raise DataError(f"mask/{split} of {path} is {what}, not a list of demo names; write it as byte strings "
+                            f"such as b'demo_0' (as robomimic does) or delete it.")
+        names = [n.decode() if isinstance(n, bytes) else str(n) for n in dataset[()]]
+        unknown = sorted(set(names) - held)
+        if unknown:
+            raise DataError(f"mask/{split} of {path} names {', '.join(unknown[:3])}"
+                            f"{' and more' if len(unknown) > 3 else ''}, which the file does not hold; fix the mask "
+                            f"or collect the file again.")
+        masks[split] = names
+    both = sorted(set(masks.get("train", ())) & set(masks.get("valid", ())))
+    if both:
+        raise DataError(f"mask/train and mask/valid of {path} both list {', '.join(both[:3])}"
+                        f"{' and more' if len(both) > 3 else ''}; a demo belongs to one split, fix the masks.")
+    return masks
+
+
+def _demo_name(src: _DemoSource) -> str:
+    return src.group.name.rsplit("/", 1)[-1]
+
+
+def _split_demos(per_file: list[list[_DemoSource]], cfg: DataConfig) -> tuple[list[_DemoSource], np.ndarray]:
+    """The demos to load and their ``is_valid`` (D,) bool.
+
+    A file with split masks (and ``split_from_masks``) is split by them: ``mask/valid`` demos validate, the others
+    train, and with both masks present a demo in neither is left out, as robomimic leaves it out. The demos of the
+    other files are split together by ``valid_fraction`` and ``split_seed``."""
+    kept, decided = [], []  # decided: True valid, False train, None drawn by valid_fraction
+    for sources in per_file:
+        masks = read_masks(sources[0].group.file, Path(sources[0].group.file.filename)) \
+            if cfg.split_from_masks else {}
+        train, valid = set(masks.get("train", ())), set(masks.get("valid", ()))
+        for src in sources:
+            name = _demo_name(src)
+            if not masks:
+                choice = None
+            elif len(masks) == 2 and name not in train | valid:
+                continue  # in neither split
+            else:
+                choice = name in valid if "valid" in masks else name not in train
+            kept.append(src)
+            decided.append(choice)
+    if not kept:
+        raise DataError("the split masks of every file leave all of its demos out (no demo is in mask/train or "
+                        "mask/valid); fix the masks or set data.split_from_masks to false.")
+    drawn = [i for i, d in enumerate(decided) if d is None]
+    is_valid = np.array([bool(d) for d in decided], dtype=bool)
+    is_valid[drawn] = _split_by_demo(len(drawn), cfg.valid_fraction, cfg.split_seed)
+    return kept, is_valid
+
+
+def _has_rewards(src: _DemoSource) -> bool:
+    """Whether the demo stores a ``rewards`` value per frame (1 where the task is done)."""
+    rewards = src.group.get("rewards")
+    return isinstance(rewards, h5py.Dataset) and rewards.shape in ((src.length,), (src.length, 1))
+
+
+def _env_kwargs(file: h5py.File) -> dict[str, Any]:
+    """``env_kwargs`` of ``data.attrs["env_args"]`` (task, difficulty, control_hz, image_size, ...), {} without."""
+    try:
+        env = json.loads(file["data"].attrs["env_args"]).get("env_kwargs", {})
+    except (KeyError, ValueError, TypeError, AttributeError):
+        return {}
+    return env if isinstance(env, dict) else {}
+
+
+def _held_out_picks(sources: list[_DemoSource], is_valid: np.ndarray) -> dict[int, np.ndarray]:
+    """Demo index -> frame offsets (K,) of the validation frames a checkpoint carries (see :class:`HeldOutFrames`)."""
+    return {int(i): np.unique(np.linspace(0, sources[i].length - 1, HELD_OUT_FRAMES).round().astype(np.int64))
+            for i in spread(list(np.flatnonzero(is_valid)), HELD_OUT_DEMOS)}
+
+
+@dataclass(frozen=True, eq=False)
+class HeldOutFrames:
+    """A few frames of one validation demo as the camera gave them, kept so that a checkpoint can carry them to
+    the export's parity check: ``demo`` index into the store's demos, ``frames`` (K,) int64 offsets into that demo,
+    ``images`` (K, H, W, 3) uint8 at the source resolution."""
+
+    demo: int
+    frames: np.ndarray
+    images: np.ndarray
+
+
 @dataclass(eq=False)
 class DemoStore:
     """Every frame of every demo, concatenated in load order (N frames, D demos).
@@ -263,7 +374,10 @@ class DemoStore:
     privileged (N, P) float32 or None; demo_start, demo_length (D,) int64 frame offsets and counts;
     demo_names "file:demo_K"; is_valid (D,) bool, the validation split; imitate (N,) bool, False for the frames of
     a demonstrated missed grasp (the file's ``imitate``; all True when it has none): they are never a sample's
-    current frame, only its context; frame_demo (N,) int64 demo of each frame.
+    current frame, only its context; frame_demo (N,) int64 demo of each frame; success (N,) bool, the task done
+    (the files' ``rewards``), or None when a demo has none; env_kwargs, the env metadata of each file;
+    held_out_frames, a few source-resolution frames of validation demos (empty without images or validation demos).
+    ``files`` and the file part of each demo name are absolute paths.
     """
 
     cfg: DataConfig
@@ -277,6 +391,9 @@ class DemoStore:
     demo_names: list[str]
     is_valid: np.ndarray
     imitate: np.ndarray
+    success: np.ndarray | None = None
+    env_kwargs: list[dict[str, Any]] = field(default_factory=list)
+    held_out_frames: list[HeldOutFrames] = field(default_factory=list)
     frame_demo: np.ndarray = field(init=False)
     _split_frames: dict[str, np.ndarray] = field(init=False, repr=False)
 
@@ -293,12 +410,15 @@ class DemoStore:
 
         Only the target-resolution images are kept: peak memory is the store plus one demo at source resolution.
         ``with_images=False`` reads everything but the images (``images`` then has shape (N, 0, 0, 3)), for what
-        learns from the simulator's state alone.
+        learns from the simulator's state alone. Paths are resolved, so the store names its files from anywhere.
         """
         if not paths:
             raise DataError("no demo files were given; pass at least one with --data.")
+        paths = [Path(path).resolve() for path in paths]
         with ExitStack() as stack:
-            sources = [src for path in paths for src in _scan_file(Path(path), cfg, stack)]
+            scanned = [_scan_file(path, cfg, stack) for path in paths]
+            env_kwargs = [_env_kwargs(demos[0].group.file) for demos in scanned]
+            sources, is_valid = _split_demos(scanned, cfg)
             _check_same(sources, "action_dim", "actions")
             _check_same(sources, "proprio_dim", f"proprioception ({cfg.joint_key} + {cfg.gripper_key})")
             has_privileged = all(src.privileged_dim is not None for src in sources)
@@ -312,12 +432,21 @@ class DemoStore:
             actions = np.empty((total, sources[0].action_dim), dtype=np.float32)
             privileged = np.empty((total, sources[0].privileged_dim), dtype=np.float32) if has_privileged else None
             imitate = np.ones(total, dtype=bool)
-            for src, start in zip(sources, starts):
+            has_success = all(_has_rewards(src) for src in sources)
+            success = np.zeros(total, dtype=bool) if has_success else None
+            picks = _held_out_picks(sources, is_valid) if with_images else {}
+            held_out = []
+            for index, (src, start) in enumerate(zip(sources, starts)):
                 frames = slice(start, start + src.length)
                 try:
                     obs = src.group["obs"]
                     if with_images:
-                        _resize_images(obs[cfg.image_key][()], cfg, images[frames])
+                        source_images = obs[cfg.image_key][()]
+                        _resize_images(source_images, cfg, images[frames])
+                        if index in picks:
+                            held_out.append(HeldOutFrames(index, picks[index], source_images[picks[index]]))
+                    if success is not None:
+                        success[frames] = np.asarray(src.group["rewards"][()]).reshape(src.length) > 0.5
                     proprio[frames] = _read_frames(obs, (cfg.joint_key, cfg.gripper_key), src.length)
                     actions[frames] = _read_frames(src.group, ("actions",), src.length)
                     if src.has_imitate:
@@ -333,8 +462,8 @@ class DemoStore:
                                         f"or collect it again.")
         return cls(cfg=cfg, files=[str(p) for p in paths], images=images, proprio=proprio, actions=actions,
                    privileged=privileged, demo_start=starts, demo_length=lengths,
-                   demo_names=[src.label for src in sources], imitate=imitate,
-                   is_valid=_split_by_demo(len(sources), cfg.valid_fraction, cfg.split_seed))
+                   demo_names=[src.label for src in sources], imitate=imitate, is_valid=is_valid, success=success,
+                   env_kwargs=env_kwargs, held_out_frames=held_out)
 
     @property
     def num_frames(self) -> int:
@@ -376,7 +505,8 @@ class DemoStore:
                 "train_demos": int((~self.is_valid).sum()), "valid_demos": int(self.is_valid.sum()),
                 "image_size_px": self.cfg.image_size_px,
                 "crop_px": None if self.cfg.crop_px is None else list(self.cfg.crop_px),
-                "valid_demo_names": [n for n, v in zip(self.demo_names, self.is_valid) if v]}
+                "valid_demo_names": [n for n, v in zip(self.demo_names, self.is_valid) if v],
+                "env_kwargs": [dict(env) for env in self.env_kwargs]}
 
 
 @dataclass(frozen=True, eq=False)

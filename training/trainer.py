@@ -1,6 +1,8 @@
 """The staged trainer: (a) encoder pretraining, (b) policy on cached latents, (c) optional fine-tuning.
 
+Every dataset is checked against the target arm before anything is loaded or trained (training/data_checks.py).
 The loop of each stage reads top to bottom: batch -> losses -> step -> (per epoch) validate -> log -> checkpoint.
+At the end the goal threshold is calibrated on the validation demos and carried by the checkpoint.
 Runs unchanged under ``torchrun`` (DistributedDataParallel, gloo): each rank draws its own batches, gradients
 are averaged, rank 0 validates and writes checkpoints.
 """
@@ -20,9 +22,12 @@ from torch import distributed as dist
 from torch import nn
 
 from hypergoal.errors import ConfigError
-from hypergoal.training.checkpoint import load_checkpoint, save_checkpoint
+from hypergoal.robot import load_robot
+from hypergoal.training.checkpoint import load_checkpoint, pack_held_out, save_checkpoint
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split
+from hypergoal.training.data_checks import check_datasets
+from hypergoal.training.goal_threshold import CALIBRATION_DEMOS, HeldOutDemo, calibrate, spread
 from hypergoal.training.models.policy import GoalPolicy
 from hypergoal.training.modules.hypernet import HyPoGen
 from hypergoal.training.objective import STAGES, Objective
@@ -48,11 +53,33 @@ def build_policy(cfg: TrainConfig, store_dims: dict[str, int]) -> GoalPolicy:
                       chunk=cfg.data.chunk, privileged_dim=store_dims["privileged_dim"])
 
 
+def held_out_payload(store: DemoStore) -> list[dict[str, Any]]:
+    """The store's held-out validation frames with their proprioception, as checkpoint values."""
+    return [pack_held_out(store.demo_names[h.demo], h.images, store.proprio[store.demo_start[h.demo] + h.frames])
+            for h in store.held_out_frames]
+
+
+@torch.no_grad()
+def calibrate_goal(policy: GoalPolicy, store: DemoStore, joints: int) -> dict[str, Any] | None:
+    """epsilon on up to CALIBRATION_DEMOS validation demos spread over the split (training/goal_threshold.py),
+    encoded by ``policy``'s encoder from the training-resolution frames -- the pixels the exported encoder computes
+    from the camera's. None without validation demos or without goal and non-goal frames among them."""
+    policy.eval()
+    demos = []
+    for index in spread(list(np.flatnonzero(store.is_valid)), CALIBRATION_DEMOS):
+        frames = slice(store.demo_start[index], store.demo_start[index] + store.demo_length[index])
+        demos.append(HeldOutDemo(store.demo_names[index], store.images[frames], store.proprio[frames],
+                                 None if store.success is None else store.success[frames]))
+    return calibrate(lambda images: policy.encode(torch.from_numpy(images)).numpy(), demos, joints)
+
+
 class Trainer:
     def __init__(self, cfg: TrainConfig, data_paths: list[Path], out: Path, *, seed: int = 0, resume: bool = False,
                  max_steps: int | None = None, progress_bar: bool = True, encoder_from: Path | None = None,
-                 keep_pretraining: bool = False):
+                 keep_pretraining: bool = False, robot: str = "panda"):
         self.cfg, self.out, self.seed, self.max_steps = cfg, out, seed, max_steps
+        self.robot = load_robot(robot)
+        check_datasets(data_paths, cfg.data, self.robot)
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
         self.rank = int(os.environ.get("RANK", "0"))
         if self.world > 1 and not dist.is_initialized():
@@ -62,6 +89,8 @@ class Trainer:
         self.rng = np.random.default_rng([seed, self.rank])
         self.store = DemoStore.load(data_paths, cfg.data)
         self.stats = NormStats.from_store(self.store)
+        self.held_out = held_out_payload(self.store)
+        self.goal_calibration: dict[str, Any] | None = None
         self.dims = {"proprio_dim": self.store.proprio_dim, "action_dim": self.store.action_dim,
                      "privileged_dim": self.store.privileged_dim, "image_size_px": cfg.data.image_size_px}
         self.policy = build_policy(cfg, self.dims)
@@ -119,6 +148,7 @@ class Trainer:
             raise DataError(f"--resume: {path} stores the hypernetwork block by block, as versions before the "
                             f"stacked HyPoGen did, and its optimiser state cannot be carried over; it still "
                             f"exports and runs, but train again without --resume (or with another --out).")
+        self._check_same_split(path, ckpt.get("data_summary", {}).get("valid_demo_names", []))
         self.policy.load_state_dict(ckpt["state_dict"])
         p = ckpt["progress"]
         self.progress = Progress(p["stage"], p["epoch"], p["step"], list(ckpt["history"]))
@@ -126,14 +156,30 @@ class Trainer:
         torch.set_rng_state(ckpt["rng"]["torch"])
         self.rng.bit_generator.state = ckpt["rng"]["numpy"]
 
+    def _check_same_split(self, path: Path, valid_names: list[str]) -> None:
+        """--resume continues on the validation split the run started with (names as "file:demo_K")."""
+        def absolute(name: str) -> str:
+            file, _, demo = name.rpartition(":")
+            return f"{Path(file).resolve()}:{demo}"
+
+        then = sorted(absolute(n) for n in valid_names)
+        now = sorted(n for n, v in zip(self.store.demo_names, self.store.is_valid) if v)
+        if then != now:
+            raise DataError(f"--resume: {path} was started on another validation split ({len(then)} valid demos, "
+                            f"now {len(now)}); resume with the same --data files and data settings "
+                            f"(data.split_from_masks: false gives the valid_fraction split that runs started "
+                            f"before split masks were honoured used).")
+
     def _save(self, optimizer, scheduler) -> None:
         if self.rank != 0:
             return
         p = self.progress
+        finished = {"goal_calibration": self.goal_calibration} if p.stage >= len(STAGES) else {}
         save_checkpoint(self.out, {
             "config": self.cfg.to_dict(), "variant": self.cfg.model.variant, "seed": self.seed,
             "state_dict": self.policy.state_dict(), "norm_stats": self.stats.to_dict(),
-            "dims": self.dims, "data_summary": self.store.summary(),
+            "dims": self.dims, "data_summary": self.store.summary(), "robot": self.robot.name,
+            "held_out_frames": self.held_out, **finished,
             "progress": {"stage": p.stage, "epoch": p.epoch, "step": p.step}, "history": p.history,
             "optimizer": optimizer.state_dict() if optimizer else {}, "scheduler": scheduler.state_dict()
             if scheduler else {}, "rng": {"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state}})
@@ -190,8 +236,22 @@ class Trainer:
             latents = self._cache_latents() if stage == "policy" else None
             self._run_stage(model, stage, epochs[stage], latents)
         self.progress.stage = len(STAGES)
+        if self.rank == 0:
+            self.goal_calibration = self.calibrate_goal()
         self._save(None, None)
         return self.summary(time.monotonic() - started)
+
+    def calibrate_goal(self) -> dict[str, Any] | None:
+        """The goal threshold on the validation demos (:func:`calibrate_goal`), logged."""
+        report = calibrate_goal(self.policy, self.store, self.robot.n_joints)
+        if report is None:
+            print("goal threshold: not calibrated (no validation demos with goal and non-goal frames); export with "
+                  "--epsilon", flush=True)
+        else:
+            print(f"goal threshold: epsilon {report['epsilon']:.4f} on {report['demos']} validation demos: accuracy "
+                  f"{report['accuracy']:.3f}, recall {report['recall']:.3f} ({report['positives']} goal / "
+                  f"{report['negatives']} non-goal frames)", flush=True)
+        return report
 
     def _run_stage(self, model: nn.Module, stage: str, epochs: int, latents: torch.Tensor | None) -> None:
         from tqdm import tqdm
@@ -291,5 +351,5 @@ class Trainer:
         return {"out": str(self.out), "variant": self.cfg.model.variant, "steps": self.progress.step,
                 "seconds": round(seconds, 1), "epochs": len(self.progress.history),
                 "samples_per_s": {k: float(np.median(v)) for k, v in speed.items()},
-                "valid": last.get("valid", {}), "data": {k: v for k, v in self.store.summary().items()
-                                                         if k != "valid_demo_names"}}
+                "valid": last.get("valid", {}), "goal_calibration": self.goal_calibration,
+                "data": {k: v for k, v in self.store.summary().items() if k not in ("valid_demo_names", "env_kwargs")}}
