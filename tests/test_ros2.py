@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import struct
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +33,7 @@ from hypergoal.robot import load_robot
 from tests.bridge_fixtures import BridgeProcess, free_port, ready_arm, wait_for, write_arm_config
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+GOAL = Path(__file__).resolve().parents[1] / "examples" / "pick_place" / "goal.png"
 PANDA = load_robot("panda")
 HOME = np.asarray(PANDA.home_rad)
 NAMES = (*PANDA.joint_names, ros2.GRIPPER_JOINT)
@@ -231,8 +234,6 @@ class Ros2Bridge(BridgeProcess):
     """The bridge process with ``--ros2`` (namespace: the robot id)."""
 
     def start(self) -> Ros2Bridge:
-        import os
-
         env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "ROS_DOMAIN_ID": "0"}
         with open(self.log_path, "ab") as log:
             self.proc = subprocess.Popen([sys.executable, "-m", "hypergoal.sim_bridge.bridge", "--transport", "zenoh",
@@ -475,32 +476,40 @@ def test_out_of_range_and_non_finite_ros2_commands_meet_the_same_checks_as_nativ
     assert arm.control("stats")["commands_received"] == before["commands_received"]
 
 
-def test_the_runtime_republishes_an_arm_that_does_not_speak_ros2(tmp_path, monkeypatch):
+def test_hypergoal_run_ros2_republishes_an_arm_that_does_not_speak_ros2(tmp_path):
     plain = BridgeProcess(write_arm_config(tmp_path, "zenoh", "arm1"), "zenoh").start()
     graph = f"tcp/127.0.0.1:{free_port()}"  # the ROS 2 side's Zenoh endpoint, as rmw_zenohd's would be
     peer = RosPeer(listen=graph)
-    (tmp_path / "ros2_session.json5").write_text(json.dumps({
+    session_config = tmp_path / "ros2_session.json5"  # what an rmw_zenoh node on this host would be given
+    session_config.write_text(json.dumps({
         "mode": "peer", "connect": {"endpoints": [graph]}, "listen": {"endpoints": []},
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}}}))
-    monkeypatch.setenv("ZENOH_SESSION_CONFIG_URI", str(tmp_path / "ros2_session.json5"))
+    states = peer.subscribe(rmw_key("/lab/arm1/joint_states", ros2.JOINT_STATE))
+    images = peer.subscribe("lab/arm1/camera/front/image_raw")
     try:
-        states = peer.subscribe(rmw_key("/lab/arm1/joint_states", ros2.JOINT_STATE))
-        images = peer.subscribe("lab/arm1/camera/front/image_raw")
-        arm = ZenohArm(load_arm_config(plain.config))
-        republish_ros2(arm, "lab/arm1")
-        with arm:
-            arm.wait_ready(20)
-            assert arm.ros2_republishing and arm.info["ros2"] is None
-            wait_for(lambda: len(states) >= 3 and len(images) >= 2, "republished ROS 2 samples")
-            msg = TYPESTORE.deserialize_cdr(states[-1][0], ros2.JOINT_STATE)
-            assert tuple(msg.name) == NAMES
-            assert np.allclose(msg.position[:7], arm.read_state().joint_pos_rad, atol=1e-3)
-            image = TYPESTORE.deserialize_cdr(images[-1][0], ros2.IMAGE)
-            assert (image.height, image.width, image.encoding) == (128, 128, "rgb8")
-        wait_for(lambda: any("/NN/%/%lab%arm1/hypergoal_run" in t for t in peer.tokens), "the runtime's node")
+        run = subprocess.run(
+            [sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(GOAL), "--robot", str(plain.config),
+             "--ros2", "lab/arm1", "--max-steps", "40", "--json"],
+            capture_output=True, text=True, timeout=120, env={**os.environ, "ZENOH_SESSION_CONFIG_URI":
+                                                              str(session_config), "ROS_DOMAIN_ID": "0"})
+        assert run.returncode == 3, run.stderr  # the step budget ran out, as asked
+        assert len(states) >= 20 and len(images) >= 10
+        seqs = [ros2.decode_attachment(attachment)[0] for _, attachment in states]
+        assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)  # the arm's own sequence numbers, in order
+        msg = TYPESTORE.deserialize_cdr(states[-1][0], ros2.JOINT_STATE)
+        assert tuple(msg.name) == NAMES and np.all(np.isfinite(msg.position))
+        image = TYPESTORE.deserialize_cdr(images[-1][0], ros2.IMAGE)
+        assert (image.height, image.width, image.encoding, len(image.data)) == (128, 128, "rgb8", 128 * 128 * 3)
+        assert any("/NN/%/%lab%arm1/hypergoal_run" in t for t in peer.tokens)
     finally:
         peer.close()
         plain.stop()
+
+
+def test_hypergoal_run_ros2_needs_a_zenoh_arm():
+    run = subprocess.run([sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(GOAL), "--robot", "sim",
+                          "--ros2"], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and "--robot zenoh" in run.stderr and "Traceback" not in run.stderr
 
 
 def test_a_runtime_on_an_arm_that_speaks_ros2_does_not_publish_twice(bridge):
