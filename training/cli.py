@@ -25,6 +25,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, help="epochs of the policy stage (b), overriding the config")
     p.add_argument("--max-steps", type=int, help="cap on optimiser steps per stage (quick runs)")
     p.add_argument("--seed", type=int, default=0, help="training seed: weights, sampling, augmentation (default 0)")
+    p.add_argument("--robot", default="panda",
+                   help="the arm the data must fit (config/robots/NAME.yaml): every file is checked against its "
+                        "joint count and gripper before training starts")
     p.add_argument("--resume", action="store_true", help="continue the run saved at --out")
     p.add_argument("--encoder-from", type=Path, help="skip encoder pretraining: take the encoder of this checkpoint")
     p.add_argument("--pretrain-from", type=Path,
@@ -52,7 +55,7 @@ def _main(argv: list[str] | None) -> int:
     cfg = load_train_config(args.config).with_overrides(variant=args.variant, policy_epochs=args.epochs)
     trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps,
                       encoder_from=args.encoder_from or args.pretrain_from,
-                      keep_pretraining=args.pretrain_from is not None)
+                      keep_pretraining=args.pretrain_from is not None, robot=args.robot)
     summary = trainer.run()
     valid = summary["valid"]
     line = (f"{summary['variant']} model -> {args.out} after {summary['steps']} steps in {summary['seconds']:.0f} s"
