@@ -1,23 +1,23 @@
 """hypergoal-run: drive the arm toward the arrangement a goal image shows.
 
     hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal|hyperzero|gcbc]
-                  [--max-steps N] [--rate-hz HZ] [--record DIR] [--json]
+                  [--max-steps N] [--rate-hz HZ] [--record DIR] [--rerun FILE.rrd] [--json] [--log-level LEVEL]
 
 With no --robot it runs on the embedded MuJoCo arm, on the scene named by goal.json (written next to the goal image
-by `hypergoal-sim goal`). Exit codes: 0 goal reached, 1 bad input or setup error (nothing moved), 2 usage,
-3 timeout, 4 safety stop or fault, 130 stopped with Ctrl-C (the arm holds position).
+by `hypergoal-sim goal`). The exit codes are listed by --help (hypergoal.cli_util.EXIT_CODES).
 """
 
 from __future__ import annotations
 
-import argparse
+import logging
 import os
 import signal
 import sys
 import threading
 import time
 
-from hypergoal.cli_util import print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY_STOP, EXIT_TIMEOUT, EXIT_USAGE,
+                                 make_parser, parse_args, print_summary, run_cli)
 from hypergoal.drivers.arm import Arm
 from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
@@ -28,6 +28,10 @@ from hypergoal.runtime.recorder import Recorder
 from hypergoal.runtime.sessions import DEFAULT_THREADS
 
 ROBOTS = ("sim", "zenoh", "can")
+EXIT_CODES = (EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_TIMEOUT, EXIT_SAFETY_STOP, EXIT_INTERRUPTED)
+EXIT_MEANINGS = {EXIT_OK: "goal reached (latent distance below epsilon for the manifest's hold ticks)",
+                 EXIT_TIMEOUT: "timeout: no goal within --max-steps (or the config's episode_timeout_s)"}
+log = logging.getLogger("hypergoal.runtime")
 
 
 def process_start_ns() -> int:
@@ -68,9 +72,8 @@ def build_arm(args, scene: dict | None) -> Arm:
     return open_arm(args.robot, robot_id=args.robot_id)
 
 
-def _main(argv: list[str] | None) -> int:
-    started_ns = process_start_ns()
-    p = argparse.ArgumentParser(prog="hypergoal-run", description=__doc__.splitlines()[0])
+def parser():
+    p = make_parser("hypergoal-run", __doc__.splitlines()[0], codes=EXIT_CODES, meanings=EXIT_MEANINGS)
     p.add_argument("--goal", required=True, help="goal image (PNG) as the arm's camera would see the goal")
     p.add_argument("--bundle", help="bundle folder from hypergoal-export (default: the one shipped for the task)")
     p.add_argument("--trust", default=None, metavar="PUB",
@@ -83,21 +86,35 @@ def _main(argv: list[str] | None) -> int:
                         "every step, goal: theta once per goal)")
     p.add_argument("--max-steps", type=int, default=None, help="timeout in control ticks (exit 3)")
     p.add_argument("--rate-hz", type=float, default=None, help="control rate (default from the bundle)")
-    p.add_argument("--record", default=None, help="folder for per-step telemetry, plot and video")
-    p.add_argument("--threads", type=int, default=DEFAULT_THREADS, help="onnxruntime intra-op threads")
+    p.add_argument("--record", default=None, metavar="DIR",
+                   help="folder for per-step telemetry (steps.csv, frames.u8), the distance plot and camera.mp4")
+    p.add_argument("--rerun", default=None, metavar="FILE.rrd",
+                   help="also log every tick as a Rerun recording (camera, goal, joints, safety, latent distance, "
+                        "timing; docs/rerun.md); needs the viz extra")
+    p.add_argument("--threads", type=int, default=DEFAULT_THREADS,
+                   help=f"onnxruntime intra-op threads (default {DEFAULT_THREADS})")
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
                    help="--robot zenoh: also publish the arm's joint state and camera as ROS 2 topics under NAMESPACE "
                         "(default /<robot id>) unless the arm does itself; docs/ros2.md")
     p.add_argument("--rt-priority", type=int, default=None,
                    help="run the control loop under SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE)")
-    p.add_argument("--task", help="simulated scene when there is no goal.json")
-    p.add_argument("--difficulty")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--task", help="simulated arm only: the task of the scene when there is no goal.json")
+    p.add_argument("--difficulty", help="simulated arm only: the scene's difficulty (d0, d1, d2) when there is no "
+                                        "goal.json")
+    p.add_argument("--seed", type=int, help="simulated arm only: the scene's seed when there is no goal.json")
     p.add_argument("--fast", action="store_true", help="simulated arm only: run as fast as it steps, not real time")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    started_ns = process_start_ns()
+    args = parse_args(parser(), argv)
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError("--max-steps must be at least 1.")
+    if args.rerun:
+        from hypergoal.runtime.rerun_log import RerunLog, check_rerun_path  # the viz extra, only when asked for
+
+        check_rerun_path(args.rerun)
 
     if args.rt_priority is not None:
         set_realtime_priority(args.rt_priority)
@@ -117,22 +134,29 @@ def _main(argv: list[str] | None) -> int:
     policy.set_goal(goal.image)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
-    recorder = None
+    sinks = []
     summary = {"bundle": str(bundle), "variant": policy.variant, "robot": args.robot, "rate_hz": cfg.rate_hz,
                "epsilon": cfg.epsilon}
     try:
         with arm:
             arm.wait_ready(cfg.ready_timeout_s)
             policy.check_arm_info(getattr(arm, "info", None), cfg.rate_hz)  # the arm's own joint limits and rate
+            joint_names = list(arm.robot.joint_names)
             if args.record:
-                recorder = Recorder(args.record, policy.image_shape, list(arm.robot.joint_names), cfg.epsilon,
-                                    cfg.rate_hz)
-            result = ControlLoop(arm, policy, cfg, recorder=recorder, stop=stop, started_ns=started_ns).run()
+                sinks.append(Recorder(args.record, policy.image_shape, joint_names, cfg.epsilon, cfg.rate_hz))
+            if args.rerun:
+                sinks.append(RerunLog(args.rerun, policy.image_shape, joint_names, cfg.epsilon, started_ns=started_ns,
+                                      goal_image=goal.image, config={**summary, "goal": str(args.goal)}))
+            result = ControlLoop(arm, policy, cfg, sinks=sinks, stop=stop, started_ns=started_ns).run()
         summary = {**result.summary(), **summary}
     finally:
         signal.signal(signal.SIGINT, previous)
-        if recorder is not None:  # also after a fault: what was recorded is kept, with its plot and video
-            recorder.close(summary)
+        for sink in sinks:  # also after a fault: what was recorded is kept, with its plot and video
+            sink.close(summary)
+            if sink.dropped:
+                log.warning("%s dropped %d ticks: its writer fell behind", type(sink).__name__, sink.dropped)
+    if args.rerun:
+        summary["rerun_dropped_ticks"] = sinks[-1].dropped
     env = "" if result.env_success is None else f"; the simulator says {'done' if result.env_success else 'not done'}"
     lines = [f"{result.result}: {result.reason} after {result.steps} steps{env}",
              f"step compute median {summary['step_ms_median']} ms, p99 {summary['step_ms_p99']} ms; "
