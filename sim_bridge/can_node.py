@@ -139,6 +139,8 @@ class CanNode:
         """Write this tick's feedback group (and the heartbeat when it is due). The host's heartbeat is checked
         first: HOST_LOST shows from this tick, the hold it causes (HOLDING) from the next."""
         self._check_host(time.monotonic_ns())
+        if self._host_lost and self.gate.enabled:   # enabled again, by ENABLE(1) or ctl/reset
+            self._host_lost = False
         if self._host_lost:
             flags |= StateFlag.HOST_LOST
         frames = encode_group(Group.FEEDBACK, joints_rad, gripper, seq, flags)

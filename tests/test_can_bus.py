@@ -323,6 +323,10 @@ def test_the_arm_holds_when_host_heartbeats_stop_until_heartbeat_and_enable_retu
                  "joint1 following again after ENABLE(1)")
     finally:
         host.close()
+    wait_for(lambda: watcher.flags() & StateFlag.HOST_LOST, "HOST_LOST once the host process is gone")
+    query(session, ZenohKeys(config.robot_id).ctl("reset"), {}, 5.0, DropCounter())
+    wait_for(lambda: not watcher.flags() & (StateFlag.HOST_LOST | StateFlag.ESTOPPED), "HOST_LOST cleared by ctl/reset")
+    assert stats(session, config)["enabled"]
     assert lost["can"]["host_heartbeat_losses"] == before["can"]["host_heartbeat_losses"] + 1
     assert lost["can"]["host_lost"] and not lost["can"]["host_alive"] and not lost["enabled"] and lost["holding"]
     assert lost["commands_received"] > before["commands_received"] + 5   # commands kept arriving, ignored
