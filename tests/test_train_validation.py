@@ -107,8 +107,8 @@ def test_two_wide_gripper_is_refused_before_training(tmp_path, config):
     path = demo_file(tmp_path / "d.hdf5")
     replace(path, "obs/gripper", np.full((FRAMES, 2), 0.04, np.float32))
     assert_refused(tmp_path, config, f"obs 'gripper' of demo {label(path)} has shape (20, 2) but the gripper is one "
-                   f"opening value a frame, (T, 1) in [0, 1] (1 = open); convert it (two finger positions [m]: their "
-                   f"sum / 0.08 m) or set data.gripper_key to such a key.", path)
+                   f"opening value a frame, (T, 1) in [0, 1] (1 = open); convert it (two finger positions [m]: the gap "
+                   f"between the fingers / 0.08 m) or set data.gripper_key to such a key.", path)
 
 
 def test_joint_positions_of_another_arm_are_refused_before_training(tmp_path, config):
@@ -219,7 +219,8 @@ def test_training_validates_on_the_masked_demos(tmp_path, config):
 def relative_run(tmp_path_factory, config):
     """Trained from its own folder with a relative --data path; returns (folder, checkpoint, demo file)."""
     folder = tmp_path_factory.mktemp("relative")
-    demo_file(folder / "demos.hdf5")
+    with h5py.File(demo_file(folder / "demos.hdf5"), "r+") as f:
+        f["data"].attrs["env_args"] = json.dumps({"env_kwargs": {"task": "pick_place", "control_hz": 12.5}})
     cwd = os.getcwd()
     os.chdir(folder)
     try:
@@ -271,8 +272,10 @@ def test_export_without_the_training_data_uses_what_the_checkpoint_carries(relat
     finally:
         hidden.rename(demos)
     ckpt = load_checkpoint(ckpt_path)
-    goal = read_manifest(tmp_path / "bundle").raw["goal"]
+    manifest = read_manifest(tmp_path / "bundle").raw
+    goal = manifest["goal"]
     assert goal["epsilon"] == ckpt["goal_calibration"]["epsilon"] and goal["epsilon_source"] == "held-out demos"
+    assert manifest["control"]["rate_hz"] == 12.5 and manifest["training"]["tasks"] == ["pick_place"]
     assert result.parity["samples"] == "64 frames of 2 held-out demos"
     assert result.parity["fp32"]["action_norm_max_abs"] < 1e-4
     assert any("held-out frames model.pt carries (16 frames of 2 validation demos" in line for line in logs), logs

@@ -63,7 +63,8 @@ def _check_widths(src: _DemoSource, cfg: DataConfig, robot: RobotDescription) ->
     if gripper.shape[1:] not in ((), (1,)):
         raise DataError(f"obs {cfg.gripper_key!r} of demo {src.label} has shape {gripper.shape} but the gripper is "
                         f"one opening value a frame, (T, 1) in [0, 1] (1 = open); convert it (two finger positions "
-                        f"[m]: their sum / {robot.gripper_width_max_m} m) or set data.gripper_key to such a key.")
+                        f"[m]: the gap between the fingers / {robot.gripper_width_max_m} m) or set data.gripper_key "
+                        f"to such a key.")
 
 
 def _check_image(src: _DemoSource, cfg: DataConfig, seen: dict[tuple[int, int], str]) -> None:
