@@ -64,7 +64,8 @@ def probe_video(path: Path) -> dict:
     with av.open(str(path)) as container:
         stream = container.streams.video[0]
         ctx = stream.codec_context
-        return {"codec": ctx.name, "pix_fmt": ctx.pix_fmt, "height": ctx.height, "width": ctx.width}
+        return {"codec": stream.codec.canonical_name, "pix_fmt": ctx.pix_fmt, "height": ctx.height,
+                "width": ctx.width}
 
 
 def decode_segment(path: Path, from_s: float, num_frames: int, fps: float) -> np.ndarray:

@@ -28,8 +28,8 @@ pytest.importorskip("lerobot", reason="lerobot 0.4 installs with: pip install --
 FPS = 20
 #: error of camera frames after an MP4 round trip (libsvtav1, crf 30, yuv420p) on the 64 px test images, whose
 #: sharp-edged square is the hard case for 4:2:0 colour; docs/lerobot.md has the figures for simulator frames
-MEAN_ABS_ERROR_MAX = 6.0  # [0-255 levels], mean over every pixel of a frame
-PSNR_MIN_DB = 25.0
+MEAN_ABS_ERROR_MAX = 2.0  # [0-255 levels], mean over every pixel of a frame (measured: at most 0.52)
+PSNR_MIN_DB = 30.0  # of every frame (measured: at least 35.0 dB)
 
 LEROBOT_PRELUDE = """
 import importlib.machinery, sys, types
@@ -158,6 +158,9 @@ def converted(tmp_path_factory):
 def test_lerobot_reads_the_converted_dataset_with_the_same_frames_and_actions(converted):
     src, folder, summary, tmp = converted
     assert summary["episodes"] == 4 and summary["frames"] == 80 and summary["fps"] == FPS
+    info = json.loads((folder / "meta" / "info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["features"]["observation.images.agentview"]["info"][
+        "video.codec"] == "av1"
     run_python(READ_WITH_LEROBOT, folder, tmp / "read.npz", "observation.images.agentview", env=offline_env(tmp))
     got = np.load(tmp / "read.npz")
     demos = read_demos(src)
