@@ -138,15 +138,16 @@ def _main(argv: list[str] | None) -> int:
     summary = {"bundle": str(bundle), "variant": policy.variant, "robot": args.robot, "rate_hz": cfg.rate_hz,
                "epsilon": cfg.epsilon}
     try:
+        # the sinks start before the arm is waited for: the first observation must still be fresh at the first tick
+        joint_names = list(arm.robot.joint_names)
+        if args.record:
+            sinks.append(Recorder(args.record, policy.image_shape, joint_names, cfg.epsilon, cfg.rate_hz))
+        if args.rerun:
+            sinks.append(RerunLog(args.rerun, policy.image_shape, joint_names, cfg.epsilon, started_ns=started_ns,
+                                  goal_image=goal.image, config={**summary, "goal": str(args.goal)}))
         with arm:
             arm.wait_ready(cfg.ready_timeout_s)
             policy.check_arm_info(getattr(arm, "info", None), cfg.rate_hz)  # the arm's own joint limits and rate
-            joint_names = list(arm.robot.joint_names)
-            if args.record:
-                sinks.append(Recorder(args.record, policy.image_shape, joint_names, cfg.epsilon, cfg.rate_hz))
-            if args.rerun:
-                sinks.append(RerunLog(args.rerun, policy.image_shape, joint_names, cfg.epsilon, started_ns=started_ns,
-                                      goal_image=goal.image, config={**summary, "goal": str(args.goal)}))
             result = ControlLoop(arm, policy, cfg, sinks=sinks, stop=stop, started_ns=started_ns).run()
         summary = {**result.summary(), **summary}
     finally:

@@ -147,10 +147,11 @@ def test_safety_interventions_match_the_filters_counts(bundle, tmp_path):
     policy.set_goal(goal.image)
     cfg = LoopConfig.load(policy, max_steps=20)
     cfg = LoopConfig(**{**cfg.__dict__, "max_step_fraction": cfg.max_step_fraction * 1e-3})
-    with InProcessSimArm("pick_place", "d0", goal.scene["seed"], realtime=False) as arm:
-        names, started_ns = list(arm.robot.joint_names), time.monotonic_ns()
-        sinks = [Recorder(tmp_path / "rec", policy.image_shape, names, cfg.epsilon, cfg.rate_hz),
-                 rl.RerunLog(tmp_path / "run.rrd", policy.image_shape, names, cfg.epsilon, started_ns=started_ns)]
+    arm = InProcessSimArm("pick_place", "d0", goal.scene["seed"], realtime=False)
+    names, started_ns = list(arm.robot.joint_names), time.monotonic_ns()
+    sinks = [Recorder(tmp_path / "rec", policy.image_shape, names, cfg.epsilon, cfg.rate_hz),
+             rl.RerunLog(tmp_path / "run.rrd", policy.image_shape, names, cfg.epsilon, started_ns=started_ns)]
+    with arm:  # connected after the sinks started, as hypergoal-run does: the first observation is fresh
         result = ControlLoop(arm, policy, cfg, sinks=sinks, started_ns=started_ns).run()
     summary = {**result.summary(), "rerun_ticks_dropped": sinks[1].dropped}
     for sink in sinks:
