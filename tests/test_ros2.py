@@ -27,6 +27,7 @@ from hypergoal import ros2
 from hypergoal import wire as w
 from hypergoal.drivers.arm_config import ZenohLink, load_arm_config
 from hypergoal.drivers.zenoh_arm import ZenohArm, republish_ros2
+from hypergoal.drivers.zenoh_ros2 import open_ros2_session
 from hypergoal.drivers.zenoh_session import open_session
 from hypergoal.errors import ConfigError, UsageError
 from hypergoal.robot import load_robot
@@ -227,6 +228,9 @@ def test_names_ros2_refuses_are_refused_with_a_sentence(monkeypatch):
     assert ros2.Ros2Topics.for_arm("panda0", "front").domain_id == 7
     with pytest.raises(UsageError, match="--robot zenoh"):
         republish_ros2(object(), "")
+    monkeypatch.setenv("ZENOH_SESSION_CONFIG_URI", "/nonexistent/ros2_session.json5")
+    with pytest.raises(ConfigError, match="fix the file or unset ZENOH_SESSION_CONFIG_URI"):
+        open_ros2_session()
 
 
 # -- the bridge process as a ROS 2 peer sees it ----------------------------------------------------------------------
