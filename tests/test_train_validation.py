@@ -15,6 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+import torch
 from torch.optim.optimizer import register_optimizer_step_pre_hook
 
 from hypergoal.errors import HypergoalError
@@ -292,6 +293,22 @@ def test_resume_refuses_another_validation_split(tmp_path, config):
                                  f"(1 valid demos, now 2); resume with the same --data files and data settings "
                                  f"(data.split_from_masks: false gives the valid_fraction split that runs started "
                                  f"before split masks were honoured used).")
+
+
+def test_a_run_from_before_split_masks_resumes_on_its_own_split(tmp_path):
+    """A checkpoint whose config has no split_from_masks was split by valid_fraction: it resumes with
+    split_from_masks false, and the default (masks) is refused by the split check, not by the config check."""
+    path = demo_file(tmp_path / "d.hdf5", masks={"train": [f"demo_{k}" for k in range(7)], "valid": ["demo_7"]})
+    drawn = write_config(tmp_path / "drawn.yaml", data={"split_from_masks": False})
+    assert train(tmp_path, drawn, path)[0] == 0
+    ckpt_path = tmp_path / "run" / "model.pt"
+    ckpt = torch.load(ckpt_path, weights_only=True)
+    del ckpt["config"]["data"]["split_from_masks"]
+    torch.save(ckpt, ckpt_path)
+    code, document, steps = train(tmp_path, write_config(tmp_path / "masks.yaml"), path, extra=("--resume",))
+    assert (code, steps) == (1, 0) and "was started on another validation split (2 valid demos, now 1)" in \
+        document["error"]
+    assert train(tmp_path, drawn, path, extra=("--resume",))[0] == 0
 
 
 # -- a checkpoint from before checkpoints carried these ---------------------------------------------------------------

@@ -140,8 +140,11 @@ class Trainer:
     # -- checkpoints -----------------------------------------------------------------------------------------------
     def _load(self, path: Path) -> None:
         ckpt = load_checkpoint(path)
-        # compared as parsed configs: a setting added since the checkpoint was written reads back as its default
-        if TrainConfig.from_dict(ckpt["config"]).to_dict() != self.cfg.to_dict():
+        # compared as parsed configs: a setting added since the checkpoint was written reads back as its default,
+        # except split_from_masks, which runs started before it existed did not follow: the split check decides
+        config = {**ckpt["config"], "data": {"split_from_masks": self.cfg.data.split_from_masks,
+                                             **ckpt["config"].get("data", {})}}
+        if TrainConfig.from_dict(config).to_dict() != self.cfg.to_dict():
             raise DataError(f"--resume: {path} was trained with another config; resume with the same --config "
                             f"and --variant, or choose another --out.")
         if any(k.startswith("hyper.blocks.") for k in ckpt["state_dict"]):
