@@ -29,7 +29,9 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--int8-max-error-rad", type=float, default=INT8_MAX_JOINT_ERROR_RAD,
                    help="refuse an int8 bundle whose joint targets move further than this from fp32 [rad]")
     p.add_argument("--opset", type=int, default=DEFAULT_OPSET, help=f"ONNX opset (default {DEFAULT_OPSET})")
-    p.add_argument("--epsilon", type=float, default=None, help="goal threshold instead of the calibrated one")
+    p.add_argument("--epsilon", type=float, default=None,
+                   help="goal threshold (latent distance) instead of the one the checkpoint carries; needed for a "
+                        "checkpoint that carries none when its validation demos are not readable here")
     p.add_argument("--robot", default="panda", help="robot description in config/robots/")
     p.add_argument("--dynamo", action="store_true", help="use torch's torch.export-based ONNX exporter")
     p.add_argument("--force", action="store_true", help="replace a non-empty --out")
