@@ -14,9 +14,11 @@ FORMATS = ("lerobot", "robomimic")
 
 def parser():
     p = make_parser("hypergoal-dataset", __doc__.splitlines()[0], json_option=False)
-    commands = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    commands = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                help="convert (hypergoal-dataset COMMAND --help lists its options)")
     convert = commands.add_parser(
-        "convert", help="IN (an HDF5 file or a LeRobot folder) -> OUT in the --to format",
+        "convert", help="IN (an HDF5 file or a LeRobot folder) -> OUT in the --to format", epilog=p.epilog,
+        formatter_class=p.formatter_class,
         description="Convert IN into OUT one episode at a time. Camera frames are re-encoded (LeRobot: MP4, lossy; "
                     "robomimic: raw uint8); every other value is copied exactly.")
     convert.add_argument("src", metavar="IN", type=Path, help="a demo HDF5 file or a LeRobot dataset folder")

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from hypergoal.cli_util import EXIT_CODES
+from hypergoal.commands import COMMANDS as CONSOLE_COMMANDS
 from hypergoal.drivers.arm_config import load_arm_config
 from hypergoal.drivers.zenoh_arm import ZenohArm
 from hypergoal.video import write_video
@@ -26,9 +27,9 @@ from hypergoal.wire import DropCounter
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = ROOT / "examples" / "pick_place" / "goal.png"
-#: every command's module (console scripts of pyproject.toml, and python -m hypergoal.evaluation.rollout)
-COMMANDS = ("runtime.cli", "evaluation.evaluate", "evaluation.grid", "sim_bridge.bridge", "sim_bridge.cli",
-            "sim_bridge.collect", "training.cli", "export.cli", "drivers.estop", "evaluation.rollout")
+#: every command's module: the console commands of hypergoal/commands.py, and python -m hypergoal.evaluation.rollout
+COMMANDS = sorted({c.target.split(":")[0].removeprefix("hypergoal.") for c in CONSOLE_COMMANDS.values()}
+                  | {"evaluation.rollout"})
 
 
 def _json_tool(stdout: str) -> dict:
