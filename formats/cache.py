@@ -52,5 +52,7 @@ def demo_file(path: Path, keys: KeyMap | None = None) -> Path:
     except ModuleNotFoundError as err:
         raise FormatError(f"reading the LeRobot folder {path} needs the [formats] extra (no module {err.name!r}); "
                           f"install it with pip install 'hypergoal[formats]'.") from err
-    to_robomimic(folder, cached, keys, force=True)
+    own = cached.with_name(f"{cached.stem}.{os.getpid()}.hdf5")  # several processes (torchrun) may convert at once
+    to_robomimic(folder, own, keys, force=True)
+    os.replace(own, cached)
     return cached
