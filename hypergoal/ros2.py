@@ -158,7 +158,10 @@ def _write(w: _Writer, type_name: str, message: dict[str, Any]) -> None:
         elif field.type == "string" or field.type not in PRIMITIVES:
             w.primitive("uint32", len(value))
             for item in value:
-                w.string(item) if field.type == "string" else _write(w, field.type, item)
+                if field.type == "string":
+                    w.string(item)
+                else:
+                    _write(w, field.type, item)
         else:
             data = (bytes(value) if isinstance(value, (bytes, bytearray, memoryview))
                     else np.ascontiguousarray(value, dtype="<" + PRIMITIVES[field.type][0]).tobytes())
