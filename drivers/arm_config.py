@@ -1,4 +1,5 @@
-"""Arm connection configs (``config/robots/<name>.yaml`` with a ``driver`` key), typed and validated on load.
+"""Arm connection configs (``config/robots/<name>.yaml`` with a ``driver`` key): one schema (:class:`ArmFile`),
+validated on load.
 
 The arm side (``hypergoal-bridge``, or a real arm's node) reads the same file as the runtime, so both agree on the
 endpoints, the robot id and every timeout.
@@ -8,17 +9,19 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from hypergoal.config import config_path, load_yaml, require_finite
+from hypergoal.config import IMAGE_SIDE_MAX_PX, config_path, load_yaml
 from hypergoal.errors import ConfigError
 from hypergoal.robot import RobotDescription, load_robot
+from hypergoal.schema import Invalid, parse, spec
 from hypergoal.wire import check_robot_id
 
 _ENDPOINT = re.compile(r"(tcp|udp|quic|tls)/[^/\s]+:\d{1,5}")
 CAMERA_SOURCES = ("zenoh", "opencv")
+_SHIPPED = "config/robots/zenoh.yaml or can.yaml"
 
 
 @dataclass(frozen=True)
@@ -26,9 +29,15 @@ class ZenohLink:
     """Where the arm side listens (``tcp/127.0.0.1:7447``); clients connect there and retry every
     ``retry_init_ms``, backing off to ``retry_max_ms`` [ms], while it is absent."""
 
-    endpoint: str
-    retry_init_ms: int
-    retry_max_ms: int
+    endpoint: str = spec("where the arm side listens, e.g. tcp/127.0.0.1:7447")
+    retry_init_ms: int = spec("a client retries an absent arm this often [ms]", gt=0, le=60_000)
+    retry_max_ms: int = spec("... backing off to this [ms]", gt=0, le=600_000)
+
+    def check(self) -> None:
+        if not _ENDPOINT.fullmatch(self.endpoint):
+            raise Invalid("endpoint", f"{self.endpoint!r} must look like tcp/127.0.0.1:7447")
+        if self.retry_max_ms < self.retry_init_ms:
+            raise Invalid("retry_max_ms", "must be at least retry_init_ms")
 
 
 @dataclass(frozen=True)
@@ -37,11 +46,16 @@ class CanBus:
     ``host``/``port`` only for socketcand (where the bridge serves the bus), and ``max_connections``, how many
     clients the bridge's socketcand endpoint serves at once (None where the file leaves it out)."""
 
-    interface: str
-    channel: str
-    host: str | None
-    port: int | None
-    max_connections: int | None = None
+    interface: str = spec("python-can interface: socketcand, or socketcan on a robot")
+    channel: str = spec("bus channel, e.g. can0")
+    host: str | None = spec("socketcand only: where the bridge serves the bus", default=None)
+    port: int | None = spec("socketcand only: its TCP port", default=None, ge=1, le=65535)
+    max_connections: int | None = spec("socketcand only: clients the bridge serves at once", default=None, ge=1,
+                                       le=1024)
+
+    def check(self) -> None:
+        if self.interface == "socketcand" and (self.host is None or self.port is None):
+            raise Invalid("host", "and can.port are needed for a socketcand bus")
 
 
 @dataclass(frozen=True)
@@ -49,12 +63,38 @@ class CameraSettings:
     """The camera the policy sees: its ``name`` and where frames come from (``zenoh``: the arm side publishes
     them; ``opencv``: a local VideoCapture ``device`` asked for ``width_px`` x ``height_px`` at ``fps``)."""
 
-    name: str
-    source: str
-    device: int | str | None = None
-    width_px: int | None = None
-    height_px: int | None = None
-    fps: float | None = None
+    name: str = spec("camera name (Zenoh key camera/<name>/image)")
+    source: str = spec("zenoh (the arm side publishes frames) or opencv (a local VideoCapture)", default="zenoh")
+    device: int | str | None = spec("opencv only: VideoCapture index or path (default 0)", default=None)
+    width_px: int | None = spec("opencv only: requested width [px]", default=None, ge=1, le=IMAGE_SIDE_MAX_PX)
+    height_px: int | None = spec("opencv only: requested height [px]", default=None, ge=1, le=IMAGE_SIDE_MAX_PX)
+    fps: float | None = spec("opencv only: requested frame rate [Hz]", default=None, gt=0, le=1000)
+
+    def check(self) -> None:
+        if self.source not in CAMERA_SOURCES:
+            raise Invalid("source", f"{self.source!r} is unknown; sources are: {', '.join(CAMERA_SOURCES)}")
+
+
+@dataclass(frozen=True)
+class ArmFile:
+    """An arm connection config, ``config/robots/<name>.yaml`` with a ``driver`` key. Keys it does not know are
+    kept for drivers plugged in by the caller (``ArmConfig.raw``)."""
+
+    EXTRA_KEYS = True
+    driver: str = spec("driver name: zenoh, can, sim, or one plugged in by the caller",
+                       pattern=r"[A-Za-z0-9_-]{1,64}")
+    description: str = spec("robot description: a name under config/robots/ or a YAML path (relative to this file)")
+    robot_id: str | None = spec("Zenoh keys live under hypergoal/<robot_id>/ (default: the file name)", default=None)
+    ready_timeout_s: float | None = spec("startup waits this long for the arm [s]", default=None, gt=0, le=3600)
+    command_timeout_s: float | None = spec("the arm side holds when no command arrived this long [s]", default=None,
+                                           gt=0, le=60)
+    query_timeout_s: float | None = spec("ctl/* queries over Zenoh time out after this [s]", default=None, gt=0,
+                                         le=600)
+    heartbeat_period_s: float | None = spec("CAN: both sides send a heartbeat this often [s]", default=None, gt=0,
+                                            le=60)
+    zenoh: ZenohLink | None = spec("the Zenoh link", default=None)
+    can: CanBus | None = spec("the CAN bus", default=None)
+    camera: CameraSettings | None = spec("the camera the policy sees", default=None)
 
 
 @dataclass(frozen=True)
@@ -84,66 +124,13 @@ def arm_config_names() -> list[str]:
     return sorted(p.stem for p in config_path("robots").glob("*.yaml") if "driver" in load_yaml(p))
 
 
-def _section(raw: Mapping[str, Any], key: str, path: Path) -> Mapping[str, Any] | None:
-    value = raw.get(key)
-    if value is not None and not isinstance(value, dict):
-        raise ConfigError(f"arm config {path}: {key} must be a mapping; see config/robots/{key}.yaml.")
-    return value
-
-
-def _positive(raw: Mapping[str, Any], key: str, path: Path) -> float:
-    if key not in raw:
-        raise ConfigError(f"arm config {path} lacks {key}; see the shipped config/robots/zenoh.yaml.")
-    return require_finite(key, raw[key], positive=True)[0]
-
-
-def _optional(raw: Mapping[str, Any], key: str) -> float | None:
-    return None if raw.get(key) is None else require_finite(key, raw[key], positive=True)[0]
-
-
-def _zenoh(raw: Mapping[str, Any] | None, path: Path) -> ZenohLink | None:
-    if raw is None:
+def _camera(camera: CameraSettings | None, path: Path) -> CameraSettings | None:
+    if camera is None:
         return None
-    endpoint = str(raw.get("endpoint", ""))
-    if not _ENDPOINT.fullmatch(endpoint):
-        raise ConfigError(f"arm config {path}: zenoh.endpoint {endpoint!r} must look like tcp/127.0.0.1:7447.")
-    init_ms, max_ms = (int(_positive(raw, k, path)) for k in ("retry_init_ms", "retry_max_ms"))
-    if max_ms < init_ms:
-        raise ConfigError(f"arm config {path}: zenoh.retry_max_ms must be at least retry_init_ms.")
-    return ZenohLink(endpoint, init_ms, max_ms)
-
-
-def _can(raw: Mapping[str, Any] | None, path: Path) -> CanBus | None:
-    if raw is None:
-        return None
-    try:
-        interface, channel = str(raw["interface"]), str(raw["channel"])
-    except KeyError as err:
-        raise ConfigError(f"arm config {path}: the can section lacks {err}; see config/robots/can.yaml.") from err
-    host, port = raw.get("host"), raw.get("port")
-    if interface == "socketcand":
-        if host is None or port is None:
-            raise ConfigError(f"arm config {path}: a socketcand bus needs can.host and can.port.")
-        port = int(require_finite("can.port", port, positive=True)[0])
-    cap = raw.get("max_connections")
-    if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool) or cap < 1):
-        raise ConfigError(f"arm config {path}: can.max_connections must be a whole number of at least 1, got "
-                          f"{cap!r}.")
-    return CanBus(interface, channel, None if host is None else str(host), port, cap)
-
-
-def _camera(raw: Mapping[str, Any] | None, path: Path) -> CameraSettings | None:
-    if raw is None:
-        return None
-    source = str(raw.get("source", "zenoh"))
-    if source not in CAMERA_SOURCES:
-        raise ConfigError(f"arm config {path}: camera.source {source!r} is unknown; sources are: "
-                          f"{', '.join(CAMERA_SOURCES)}.")
-    name = check_robot_id(str(raw.get("name", "")), f"arm config {path}: camera.name")
-    if source == "zenoh":
-        return CameraSettings(name, source)
-    width, height = (None if (v := _optional(raw, k)) is None else int(v) for k in ("width_px", "height_px"))
-    return CameraSettings(name, source, raw.get("device", 0), width, height, _optional(raw, "fps"))
+    name = check_robot_id(camera.name, f"arm config {path}: camera.name")
+    if camera.source == "zenoh":
+        return CameraSettings(name, camera.source)
+    return replace(camera, name=name, device=0 if camera.device is None else camera.device)
 
 
 def load_arm_config(name_or_path: str | Path, *, robot_id: str | None = None) -> ArmConfig:
@@ -158,21 +145,17 @@ def load_arm_config(name_or_path: str | Path, *, robot_id: str | None = None) ->
     if "driver" not in raw or "description" not in raw:
         raise ConfigError(f"{path} is not an arm config (it needs the keys driver and description); arms are: "
                           f"{', '.join(arm_config_names())}.")
-    description = Path(str(raw["description"]))
+    doc = parse(ArmFile, raw, what=f"arm config {path}", hint=f"see the shipped {_SHIPPED}", error=ConfigError)
+    description = Path(doc.description)
     if description.suffix in (".yaml", ".yml") and not description.is_absolute():
         description = path.parent / description
     return ArmConfig(
-        name=path.stem, path=path, driver=str(raw["driver"]),
-        robot=load_robot(description if description.suffix else str(raw["description"])),
-        robot_id=check_robot_id(robot_id or str(raw.get("robot_id", path.stem))),
-        ready_timeout_s=_optional(raw, "ready_timeout_s"),
-        command_timeout_s=_optional(raw, "command_timeout_s"),
-        query_timeout_s=_optional(raw, "query_timeout_s"),
-        heartbeat_period_s=_optional(raw, "heartbeat_period_s"),
-        zenoh=_zenoh(_section(raw, "zenoh", path), path),
-        can=_can(_section(raw, "can", path), path),
-        camera=_camera(_section(raw, "camera", path), path),
-        raw=raw,
+        name=path.stem, path=path, driver=doc.driver,
+        robot=load_robot(description if description.suffix else doc.description),
+        robot_id=check_robot_id(robot_id or doc.robot_id or path.stem),
+        ready_timeout_s=doc.ready_timeout_s, command_timeout_s=doc.command_timeout_s,
+        query_timeout_s=doc.query_timeout_s, heartbeat_period_s=doc.heartbeat_period_s,
+        zenoh=doc.zenoh, can=doc.can, camera=_camera(doc.camera, path), raw=raw,
     )
 
 

@@ -1,4 +1,9 @@
-"""Loading of the YAML files under ``config/``: one source of truth for every number."""
+"""The YAML files under ``config/``: one source of truth for every number, each file one typed schema.
+
+``sim.yaml`` (:class:`SimFile`), ``runtime.yaml`` (:class:`RuntimeSettings`) and ``tasks.yaml`` (:class:`TasksFile`)
+are read here; robot descriptions (``hypergoal.robot``) and arm configs (``hypergoal.drivers.arm_config``) next to
+their code. Each schema is also written as JSON Schema into ``docs/schemas/`` (``docs/schemas/make_schemas.py``).
+"""
 
 from __future__ import annotations
 
@@ -11,6 +16,7 @@ from typing import Any
 import yaml
 
 from hypergoal.errors import ConfigError
+from hypergoal.schema import Invalid, parse, spec
 
 
 def _config_dir() -> Path:
@@ -22,6 +28,10 @@ def _config_dir() -> Path:
 
 
 CONFIG_DIR = _config_dir()
+#: the largest image side a camera, a bundle or a goal image may have [px]
+IMAGE_SIDE_MAX_PX = 4096
+#: the fastest control rate a config, a bundle or a run may ask for [Hz]
+MAX_RATE_HZ = 1000.0
 
 
 def config_path(relative: str) -> Path:
@@ -61,58 +71,61 @@ def require_finite(name: str, values: Any, *, positive: bool = False) -> tuple[f
     return floats
 
 
-def _point_m(name: str, values: Any) -> tuple[float, float, float]:
-    """A finite (x, y, z) point [m] from the config."""
-    floats = require_finite(name, values)
-    if len(floats) != 3:
-        raise ConfigError(f"config value {name} must be three numbers (x, y, z), got {values!r}.")
-    return floats[0], floats[1], floats[2]
-
-
 @dataclass(frozen=True)
 class CameraConfig:
     """The fixed front camera: image size [px], vertical field of view [deg], position and look-at point in the
     world frame [m]."""
 
-    name: str
-    width_px: int
-    height_px: int
-    fovy_deg: float
-    pos_m: tuple[float, float, float]
-    lookat_m: tuple[float, float, float]
+    name: str = spec("camera name (Zenoh key camera/<name>/image)", pattern=r"[A-Za-z0-9_-]{1,64}")
+    width_px: int = spec("image width [px]", ge=1, le=IMAGE_SIDE_MAX_PX)
+    height_px: int = spec("image height [px]", ge=1, le=IMAGE_SIDE_MAX_PX)
+    fovy_deg: float = spec("vertical field of view [deg]", gt=0, lt=180)
+    pos_m: tuple[float, float, float] = spec("camera position, world frame [m]")
+    lookat_m: tuple[float, float, float] = spec("point the camera looks at, world frame [m]")
 
 
 @dataclass(frozen=True)
 class ExpertConfig:
     """Scripted-expert motion parameters (see ``sim_bridge/expert.py``)."""
 
-    speed_m_s: float
-    accel_m_s2: float
-    blend_radius_m: float
-    ik_damping: float
-    ik_iterations: int
-    settle_s: float
-    grasp_dwell_s: float
-    release_dwell_s: float
-    place_approach_m: float   # the last stretch above a placement is servoed on the measured object
-    place_speed_m_s: float
-    place_tolerance_m: float  # the object is let go once it is this close to its goal
-    place_max_s: float        # ... or after this long
-    noise_above_m: float      # DART noise only while the hand's target is this high above the table
-    miss_offset_m: float      # a demonstrated missed grasp (hypergoal-collect --miss-fraction) closes this far off
+    speed_m_s: float = spec("carrot speed along the waypoint path [m/s]", gt=0)
+    accel_m_s2: float = spec("ramp of the carrot speed at start and end of a move [m/s^2]", gt=0)
+    blend_radius_m: float = spec("corners of the waypoint path are rounded with this radius [m]", gt=0)
+    ik_damping: float = spec("damped least squares: lambda added to J J^T as lambda^2 I", gt=0)
+    ik_iterations: int = spec("IK iterations per control tick", ge=1, le=1000)
+    settle_s: float = spec("the arm holds home this long at the end [s]", gt=0)
+    grasp_dwell_s: float = spec("the gripper closes while the hand is still this long [s]", gt=0)
+    release_dwell_s: float = spec("the hand stays still this long after letting go [s]", gt=0)
+    place_approach_m: float = spec("last stretch above a placement, servoed on the measured object [m]", gt=0)
+    place_speed_m_s: float = spec("speed over that stretch [m/s]", gt=0)
+    place_tolerance_m: float = spec("the object is let go once it is this close to its goal [m]", gt=0)
+    place_max_s: float = spec("... or after this long [s]", gt=0)
+    noise_above_m: float = spec("DART noise only while the hand's target is this high above the table [m]", gt=0)
+    miss_offset_m: float = spec("a demonstrated missed grasp closes this far off the object [m]", gt=0)
 
-    @classmethod
-    def from_dict(cls, raw: dict[str, Any]) -> ExpertConfig:
-        """Validate the ``expert`` section: every value a positive number, every field present."""
-        known = set(cls.__dataclass_fields__)
-        if not isinstance(raw, dict) or set(raw) != known:
-            given = set(raw) if isinstance(raw, dict) else set()
-            raise ConfigError(f"the expert section of the sim config must have exactly the keys "
-                              f"{', '.join(sorted(known))} (missing: {', '.join(sorted(known - given)) or 'none'}; "
-                              f"unknown: {', '.join(sorted(given - known)) or 'none'}).")
-        values: dict[str, Any] = {k: require_finite(f"expert.{k}", v, positive=True)[0] for k, v in raw.items()}
-        values["ik_iterations"] = int(values["ik_iterations"])
-        return cls(**values)
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """Offscreen rendering."""
+
+    shadow_size_px: int = spec("shadow map size [px]", ge=1, le=16384)
+    offscreen_samples: int = spec("multisampling samples of the offscreen buffer; 0 = off", ge=0, le=16)
+
+
+@dataclass(frozen=True)
+class SimFile:
+    """``config/sim.yaml``: the simulated tabletop's timing, camera, rendering and scripted experts."""
+
+    control_hz: float = spec("joint targets are applied once per control tick [Hz]", gt=0, le=MAX_RATE_HZ)
+    sim_dt_s: float = spec("physics step [s]", gt=0, le=0.1)
+    camera: CameraConfig = spec("the fixed front camera")
+    render: RenderConfig = spec("offscreen rendering")
+    expert: ExpertConfig = spec("scripted experts")
+    max_episode_s: float = spec("an expert episode is cut off after this much simulated time [s]", gt=0)
+
+    def check(self) -> None:
+        if self.sim_dt_s > 1.0 / self.control_hz:
+            raise Invalid("sim_dt_s", f"must be at most the control period 1/control_hz = {1 / self.control_hz:g} s")
 
 
 @dataclass(frozen=True)
@@ -144,32 +157,70 @@ class SimConfig:
         return int(round(self.max_episode_s * self.control_hz))
 
 
+def load_config_file(cls: type, path: Path | str, shipped: str) -> Any:
+    """The YAML file at ``path`` parsed into the schema dataclass ``cls``, or a ConfigError naming the key;
+    ``shipped`` names the shipped file to compare with."""
+    path = Path(path)
+    return parse(cls, load_yaml(path), what=f"config file {path}", hint=f"see the shipped {shipped}",
+                 error=ConfigError)
+
+
 def load_sim_config(path: Path | str | None = None) -> SimConfig:
     """Load and validate ``config/sim.yaml`` (or ``path``)."""
-    path = Path(path) if path else config_path("sim.yaml")
-    raw = load_yaml(path)
-    try:
-        cam, render, expert = raw["camera"], raw["render"], raw["expert"]
-        camera = CameraConfig(
-            name=str(cam["name"]),
-            width_px=int(require_finite("camera.width_px", cam["width_px"], positive=True)[0]),
-            height_px=int(require_finite("camera.height_px", cam["height_px"], positive=True)[0]),
-            fovy_deg=require_finite("camera.fovy_deg", cam["fovy_deg"], positive=True)[0],
-            pos_m=_point_m("camera.pos_m", cam["pos_m"]),
-            lookat_m=_point_m("camera.lookat_m", cam["lookat_m"]),
-        )
-        expert_cfg = ExpertConfig.from_dict(expert)
-        return SimConfig(
-            control_hz=require_finite("control_hz", raw["control_hz"], positive=True)[0],
-            sim_dt_s=require_finite("sim_dt_s", raw["sim_dt_s"], positive=True)[0],
-            camera=camera,
-            shadow_size_px=int(require_finite("render.shadow_size_px", render["shadow_size_px"], positive=True)[0]),
-            offscreen_samples=int(require_finite("render.offscreen_samples", render["offscreen_samples"])[0]),
-            expert=expert_cfg,
-            max_episode_s=require_finite("max_episode_s", raw["max_episode_s"], positive=True)[0],
-        )
-    except KeyError as err:
-        raise ConfigError(f"config file {path} lacks the key {err}; see the shipped config/sim.yaml.") from err
-    except TypeError as err:
-        raise ConfigError(f"config file {path} has a value of the wrong kind ({err}); see the shipped "
-                          f"config/sim.yaml.") from err
+    doc = load_config_file(SimFile, path or config_path("sim.yaml"), "config/sim.yaml")
+    return SimConfig(control_hz=doc.control_hz, sim_dt_s=doc.sim_dt_s, camera=doc.camera,
+                     shadow_size_px=doc.render.shadow_size_px, offscreen_samples=doc.render.offscreen_samples,
+                     expert=doc.expert, max_episode_s=doc.max_episode_s)
+
+
+@dataclass(frozen=True)
+class RuntimeSettings:
+    """``config/runtime.yaml``: the control loop's timeouts [s] and the safety filter's margins. The control rate
+    comes from the bundle's manifest unless ``hypergoal-run --rate-hz`` overrides it."""
+
+    ready_timeout_s: float = spec("startup: the arm must be alive and have sent a state and a frame by then",
+                                  gt=0, le=3600)
+    obs_timeout_s: float = spec("a state or frame older than this is stale: the arm holds position", gt=0, le=60)
+    stop_timeout_s: float = spec("stale this long: stop with exit code 4", gt=0, le=600)
+    episode_timeout_s: float = spec("no goal by then: exit code 3 (--max-steps overrides)", gt=0, le=86400)
+    max_step_fraction: float = spec("max |target - measured| per tick = fraction x velocity limit x period",
+                                    gt=0, le=10)
+    joint_limit_margin_rad: float = spec("targets stay this far inside the joint limits [rad]", ge=0, le=0.5)
+
+    def check(self) -> None:
+        if self.stop_timeout_s < self.obs_timeout_s:
+            raise Invalid("stop_timeout_s", f"must be at least obs_timeout_s ({self.obs_timeout_s:g} s)")
+
+
+def load_runtime_settings(path: Path | str | None = None) -> RuntimeSettings:
+    """Load and validate ``config/runtime.yaml`` (or ``path``)."""
+    return load_config_file(RuntimeSettings, path or config_path("runtime.yaml"), "config/runtime.yaml")
+
+
+@dataclass(frozen=True)
+class DifficultyLevel:
+    """Scene randomisation of one difficulty level."""
+
+    position_jitter_m: float = spec("nominal positions jittered uniformly by +- this in x and y [m]", ge=0, le=1)
+    yaw_jitter_rad: float = spec("yaws jittered by +- this [rad]", ge=0, le=3.1416)
+    mirror_layout: bool = spec("the left/right arrangement of the two candidates is also drawn")
+
+
+@dataclass(frozen=True)
+class TasksFile:
+    """``config/tasks.yaml``: scene randomisation per difficulty (as MimicGen's D0/D1/D2)."""
+
+    difficulties: dict[str, DifficultyLevel] = spec("name -> level", pattern=r"d[0-9]{1,2}", min_items=1)
+    min_separation_m: float = spec("minimal distance between object centres after jitter [m]", gt=0, le=1)
+
+
+def load_tasks_config(path: Path | str | None = None) -> TasksFile:
+    """Load and validate ``config/tasks.yaml`` (or ``path``)."""
+    return load_config_file(TasksFile, path or config_path("tasks.yaml"), "config/tasks.yaml")
+
+
+def schema_documents() -> dict[str, tuple[type, str]]:
+    """docs/schemas/ file name -> (schema dataclass, title) of the config files this module reads."""
+    return {"sim.schema.json": (SimFile, "hypergoal config/sim.yaml"),
+            "runtime.schema.json": (RuntimeSettings, "hypergoal config/runtime.yaml"),
+            "tasks.schema.json": (TasksFile, "hypergoal config/tasks.yaml")}

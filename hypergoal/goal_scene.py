@@ -10,9 +10,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from hypergoal.config import config_path, load_yaml
+from hypergoal.config import IMAGE_SIDE_MAX_PX, load_tasks_config
 from hypergoal.errors import HypergoalError
-from hypergoal.manifest import IMAGE_SIDE_MAX_PX
 from hypergoal.schema import Invalid, parse, spec
 
 GOAL_JSON_MAX_BYTES = 256 * 1024
@@ -25,8 +24,7 @@ class GoalInputError(HypergoalError):
 
 def difficulty_names() -> tuple[str, ...]:
     """The difficulty levels of ``config/tasks.yaml``."""
-    levels = load_yaml(config_path("tasks.yaml")).get("difficulties")
-    return tuple(levels) if isinstance(levels, dict) else ()
+    return tuple(load_tasks_config().difficulties)
 
 
 @dataclass(frozen=True)

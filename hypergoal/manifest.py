@@ -17,7 +17,8 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from hypergoal.digests import FILE_NAME_PATTERN, BundleError, seal, sha256_file, verify_folder
+from hypergoal.config import IMAGE_SIDE_MAX_PX, MAX_RATE_HZ
+from hypergoal.digests import DIGESTS_NAME, FILE_NAME_PATTERN, BundleError, seal, sha256_file, verify_folder
 from hypergoal.schema import Invalid, parse, spec
 from hypergoal.theta import ThetaLayout
 
@@ -27,8 +28,6 @@ FORMAT = "hypergoal-bundle"
 FORMAT_VERSION = 2
 MANIFEST_NAME = "manifest.yaml"
 MANIFEST_MAX_BYTES = 1 << 20
-#: the largest image side a bundle (and a goal image) may have [px]
-IMAGE_SIDE_MAX_PX = 4096
 #: weight exp(-decay * age) of older action-chunk predictions for the same tick (temporal ensembling, ACT-style)
 DEFAULT_ENSEMBLE_DECAY = 0.1
 #: the latent distance must stay below epsilon this many consecutive ticks before the goal counts as reached
@@ -238,7 +237,7 @@ class RobotSpec:
 class ControlSpec:
     """The control loop the policy was trained for."""
 
-    rate_hz: float = spec("control rate [Hz]; the arm must run at least this fast", gt=0, le=1000)
+    rate_hz: float = spec("control rate [Hz]; the arm must run at least this fast", gt=0, le=MAX_RATE_HZ)
 
 
 @dataclass(frozen=True)
@@ -391,14 +390,18 @@ def check_arm_info(doc: ManifestDoc, info: Any, rate_hz: float) -> None:
                           f"(ctl/info); pass --rate-hz {arm.control_hz:g} or less, or run the arm faster.")
 
 
-def validate_manifest(raw: Any, where: str, hint: str = _UPGRADE) -> ManifestDoc:
-    """``raw`` (a parsed manifest.yaml) as a :class:`ManifestDoc`, or a BundleError naming the first bad field."""
+def _check_format(raw: Any, where: str) -> None:
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise BundleError(f"{where} is not a hypergoal bundle manifest; give the folder hypergoal-export wrote.")
     if raw.get("format_version") != FORMAT_VERSION:
         raise BundleError(f"{where} has bundle format version {raw.get('format_version')!r}, this runtime reads "
                           f"version {FORMAT_VERSION}; re-export the model with this hypergoal (or upgrade a version 1 "
                           f"bundle with python -m hypergoal.export.upgrade DIR).")
+
+
+def validate_manifest(raw: Any, where: str, hint: str = _UPGRADE) -> ManifestDoc:
+    """``raw`` (a parsed manifest.yaml) as a :class:`ManifestDoc`, or a BundleError naming the first bad field."""
+    _check_format(raw, where)
     return parse(ManifestDoc, raw, what=where, hint=hint, error=BundleError)
 
 
@@ -441,6 +444,8 @@ def read_manifest(folder: Path | str, *, verify: bool = True, trusted_key: Path 
     if path.is_symlink() or not path.is_file():
         raise BundleError(f"{folder} has no {MANIFEST_NAME}; give the folder hypergoal-export wrote.")
     if verify or trusted_key is not None:
+        if not (folder / DIGESTS_NAME).is_file():  # say what the folder is: another file, or a version-1 bundle
+            _check_format(_load_yaml(path), str(path))
         digests = verify_folder(folder, None if trusted_key is None else Path(trusted_key))
         if MANIFEST_NAME not in digests:
             raise BundleError(f"the digest list of {folder} does not cover {MANIFEST_NAME}; {_UPGRADE}.")

@@ -1,4 +1,4 @@
-"""The robot description shared by the runtime, drivers and the simulator (``config/robots/*.yaml``)."""
+"""The robot description shared by the runtime, drivers and the simulator (``config/robots/*.yaml``, :class:`RobotFile`)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hypergoal.config import config_path, load_yaml, require_finite
+from hypergoal.config import config_path, load_yaml
 from hypergoal.errors import ConfigError
+from hypergoal.schema import Invalid, parse, spec
 
 
 @dataclass(frozen=True)
@@ -33,36 +34,51 @@ class RobotDescription:
         return len(self.joint_names)
 
 
+@dataclass(frozen=True, kw_only=True)
+class RobotFile:
+    """A robot description, ``config/robots/<name>.yaml`` with ``joint_names``: joints, limits and home pose."""
+
+    name: str | None = spec("robot name (default: the file name)", default=None, pattern=r"[A-Za-z0-9_-]{1,64}")
+    joint_names: tuple[str, ...] = spec("joint names in command order", min_items=1, max_items=64)
+    joint_lower_rad: tuple[float, ...] = spec("lower joint limits [rad]")
+    joint_upper_rad: tuple[float, ...] = spec("upper joint limits [rad]")
+    joint_velocity_max_rad_s: tuple[float, ...] = spec("joint velocity limits [rad/s]", items_gt=0)
+    home_rad: tuple[float, ...] = spec("home pose [rad], inside the limits")
+    gripper_width_max_m: float = spec("the gripper's maximal opening [m]", gt=0, le=1)
+
+    def check(self) -> None:
+        n = len(self.joint_names)
+        for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad"):
+            if len(getattr(self, key)) != n:
+                raise Invalid(key, f"has {len(getattr(self, key))} values for {n} joints; give one value per joint")
+        for name, lo, hi, home in zip(self.joint_names, self.joint_lower_rad, self.joint_upper_rad, self.home_rad):
+            if not lo < hi:
+                raise Invalid("joint_lower_rad", f"must be below joint_upper_rad for {name}, got {lo} >= {hi}")
+            if not lo <= home <= hi:
+                raise Invalid("home_rad", f"lies outside the joint limits for {name}; move it inside them")
+
+
+def _is_description(path: Path) -> bool:
+    try:
+        return "joint_names" in load_yaml(path)
+    except ConfigError:
+        return False
+
+
 def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
     """Load a robot description by name (``config/robots/<name>.yaml``) or from a YAML path."""
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
         path = config_path(f"robots/{name_or_path}.yaml")
-        if not path.exists() or "joint_names" not in load_yaml(path):
+        if not path.exists() or not _is_description(path):
             # config/robots/ also holds arm connection configs (driver: ...); only descriptions are robots here
-            known = sorted(p.stem for p in config_path("robots").glob("*.yaml") if "joint_names" in load_yaml(p))
+            known = sorted(p.stem for p in config_path("robots").glob("*.yaml") if _is_description(p))
             raise ConfigError(f"no robot named {name_or_path!r}; robots are: {', '.join(known)}.")
-    raw = load_yaml(path)
-    try:
-        names = tuple(str(n) for n in raw["joint_names"])
-        arrays = {
-            key: np.array(require_finite(key, raw[key], positive=key.endswith("max_rad_s")))
-            for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad")
-        }
-        gripper = require_finite("gripper_width_max_m", raw["gripper_width_max_m"], positive=True)[0]
-    except KeyError as err:
-        raise ConfigError(f"robot file {path} lacks the key {err}; see the shipped config/robots/panda.yaml.") from err
-    for key, arr in arrays.items():
-        if arr.shape != (len(names),):
-            raise ConfigError(f"robot file {path}: {key} has {arr.size} values for {len(names)} joints; give one "
-                              f"value per joint.")
-    if not np.all(arrays["joint_lower_rad"] < arrays["joint_upper_rad"]):
-        raise ConfigError(f"robot file {path}: every joint_lower_rad must be below its joint_upper_rad; fix the "
-                          f"limits.")
-    home = arrays["home_rad"]
-    if np.any(home < arrays["joint_lower_rad"]) or np.any(home > arrays["joint_upper_rad"]):
-        raise ConfigError(f"robot file {path}: home_rad lies outside the joint limits; move it inside them.")
+    doc = parse(RobotFile, load_yaml(path), what=f"robot file {path}", hint="see the shipped config/robots/panda.yaml",
+                error=ConfigError)
+    arrays = {key: np.array(getattr(doc, key), dtype=np.float64)
+              for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad")}
     for arr in arrays.values():
         arr.setflags(write=False)
-    return RobotDescription(name=str(raw.get("name", path.stem)), joint_names=names,
-                            gripper_width_max_m=gripper, **arrays)
+    return RobotDescription(name=doc.name or path.stem, joint_names=doc.joint_names,
+                            gripper_width_max_m=doc.gripper_width_max_m, **arrays)

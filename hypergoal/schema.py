@@ -8,8 +8,8 @@ Every file format hypergoal reads (the bundle manifest, goal.json, the config fi
 
 :func:`parse` turns a mapping read from YAML or JSON into that tree or raises one sentence naming the key, what it
 must be and what was given; :func:`json_schema` writes the same tree as JSON Schema (draft 2020-12) for clients in
-other languages (``python -m hypergoal.schema docs/schemas`` writes them all). Field types understood: ``bool``,
-``int``, ``float`` (always finite), ``str``, ``Literal[...]``, unions (``X | None``), ``tuple[X, ...]``,
+other languages (``python docs/schemas/make_schemas.py`` writes them all). Field types understood: ``bool``,
+``int``, ``float`` (always finite; text that reads as a number is taken, as PyYAML reads ``1e-6``), ``str``, ``Literal[...]``, unions (``X | None``), ``tuple[X, ...]``,
 ``dict[str, X]``, nested schema dataclasses and ``Any`` (free JSON-like values, bounded in depth and size).
 A class sets ``EXTRA_KEYS = True`` to keep keys it does not know (they are ignored, not refused), and may define
 ``check(self)`` for rules across fields, raising :class:`Invalid`.
@@ -25,8 +25,6 @@ import re
 import sys
 import types
 import typing
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any, Literal
 
 from hypergoal.errors import HypergoalError
@@ -69,6 +67,8 @@ def _hints(cls: type) -> dict[str, Any]:
 
 
 def _join(path: str, key: Any) -> str:
+    if key == "":
+        return path
     return f"{path}.{key}" if path else str(key)
 
 
@@ -93,6 +93,11 @@ def _check_free(value: Any, path: str, depth: int = 0, budget: list[int] | None 
 
 
 def _number(value: Any, path: str, kind: type, meta: dict) -> int | float:
+    if kind is float and isinstance(value, str):  # PyYAML reads 1e-6 (no dot) and nan as text
+        try:
+            value = float(value)
+        except ValueError:
+            raise Invalid(path, f"must be a number, got {_short(value)}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise Invalid(path, f"must be {'a whole number' if kind is int else 'a number'}, got {_short(value)}")
     if kind is int and isinstance(value, float):
@@ -106,7 +111,8 @@ def _number(value: Any, path: str, kind: type, meta: dict) -> int | float:
     for key, ok, words in (("gt", lambda a, b: a > b, "above"), ("ge", lambda a, b: a >= b, "at least"),
                            ("lt", lambda a, b: a < b, "below"), ("le", lambda a, b: a <= b, "at most")):
         if key in meta and not ok(value, meta[key]):
-            raise Invalid(path, f"must be {words} {meta[key]}, got {_short(value)}")
+            bound = "positive" if (key, meta[key]) == ("gt", 0) else f"{words} {meta[key]}"
+            raise Invalid(path, f"must be {bound}, got {_short(value)}")
     return value
 
 
@@ -288,36 +294,6 @@ def json_schema(cls: type, *, title: str, schema_id: str) -> dict:
             **({"$defs": dict(sorted(defs.items()))} if defs else {})}
 
 
-def registered_schemas() -> dict[str, Callable[[], dict]]:
-    """File name under docs/schemas/ -> a function building that JSON Schema, for every file format."""
-    from hypergoal.config import schema_documents
-    from hypergoal.goal_scene import GoalScene
-    from hypergoal.manifest import ManifestDoc
-
-    docs = {"manifest.schema.json": lambda: json_schema(ManifestDoc, title="hypergoal bundle manifest.yaml",
-                                                        schema_id="manifest.schema.json"),
-            "goal.schema.json": lambda: json_schema(GoalScene, title="hypergoal goal.json",
-                                                    schema_id="goal.schema.json")}
-    for name, (cls, title) in schema_documents().items():
-        docs[name] = (lambda c=cls, t=title, n=name: json_schema(c, title=t, schema_id=n))
-    return docs
-
-
 def render(document: dict) -> str:
     """The committed text of a JSON Schema file."""
     return json.dumps(document, indent=2, sort_keys=False) + "\n"
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m hypergoal.schema DIR``: write every file format's JSON Schema into DIR (docs/schemas)."""
-    args = sys.argv[1:] if argv is None else argv
-    folder = Path(args[0] if args else "docs/schemas")
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, build in registered_schemas().items():
-        (folder / name).write_text(render(build()))
-        print(folder / name)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -69,8 +69,8 @@ def load_goal(path: Path | str) -> Goal:
         raise GoalInputError(f"no goal image at {path}; make one with `hypergoal-sim goal` or give its path.")
     size = image_header_size(path)
     if size is None:
-        raise GoalInputError(f"{path} is not a PNG or JPEG image; give the goal image as PNG (hypergoal-sim goal "
-                             f"writes one) or JPEG.")
+        raise GoalInputError(f"{path} is not a readable image (its header is neither PNG nor JPEG); give the goal "
+                             f"image as PNG (hypergoal-sim goal writes one) or JPEG.")
     if not (1 <= min(size) and max(size) <= GOAL_IMAGE_SIDE_MAX_PX):
         raise GoalInputError(f"{path} is {size[0]}x{size[1]} px, beyond the {GOAL_IMAGE_SIDE_MAX_PX} px a side a "
                              f"goal image may have; give a frame of the arm's camera (it was not decoded).")

@@ -23,7 +23,8 @@ from typing import Protocol
 import numpy as np
 
 from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY_STOP, EXIT_TIMEOUT
-from hypergoal.config import config_path, load_yaml, require_finite
+from hypergoal.config import MAX_RATE_HZ, load_runtime_settings
+from hypergoal.errors import UsageError
 from hypergoal.drivers.arm import Arm, ArmFault
 from hypergoal.runtime.policy import Policy
 from hypergoal.runtime.safety import REASONS, SafetyFilter
@@ -31,6 +32,8 @@ from hypergoal.runtime.safety import REASONS, SafetyFilter
 EXIT_GOAL = EXIT_OK
 #: the safety-flag bit of a hold for want of a fresh observation (bit k: ``REASONS[k]``)
 STALE_FLAG = 1 << REASONS.index("stale_observation")
+#: the most ticks one run may have (the loop preallocates its per-tick arrays): 2.8 h at 1 kHz
+MAX_STEPS = 10_000_000
 RESULT_EXIT_CODES = {"goal": EXIT_GOAL, "timeout": EXIT_TIMEOUT, "safety_stop": EXIT_SAFETY_STOP,
                      "interrupted": EXIT_INTERRUPTED}
 
@@ -53,16 +56,18 @@ class LoopConfig:
     def load(cls, policy: Policy, *, rate_hz: float | None = None, max_steps: int | None = None,
              path: Path | str | None = None) -> LoopConfig:
         """From ``config/runtime.yaml`` (or ``path``), the bundle's manifest, and command-line overrides."""
-        raw = load_yaml(path or config_path("runtime.yaml"))
-        values = {k: require_finite(k, raw[k], positive=k != "joint_limit_margin_rad")[0]
-                  for k in ("ready_timeout_s", "obs_timeout_s", "stop_timeout_s", "episode_timeout_s",
-                            "max_step_fraction", "joint_limit_margin_rad")}
+        settings = load_runtime_settings(path)
         rate = rate_hz if rate_hz is not None else policy.manifest.control_hz
-        require_finite("rate_hz", rate, positive=True)
-        steps = max_steps if max_steps is not None else int(round(values.pop("episode_timeout_s") * rate))
-        values.pop("episode_timeout_s", None)
+        if not 0 < rate <= MAX_RATE_HZ:  # NaN fails too
+            raise UsageError(f"--rate-hz must be above 0 and at most {MAX_RATE_HZ:g} Hz, got {rate}.")
+        steps = max_steps if max_steps is not None else int(round(settings.episode_timeout_s * rate))
+        if not 1 <= steps <= MAX_STEPS:
+            raise UsageError(f"--max-steps must be within 1-{MAX_STEPS}, got {steps}.")
         return cls(rate_hz=float(rate), max_steps=int(steps), epsilon=policy.epsilon,
-                   goal_hold_ticks=policy.goal_hold_ticks, **values)
+                   goal_hold_ticks=policy.goal_hold_ticks, ready_timeout_s=settings.ready_timeout_s,
+                   obs_timeout_s=settings.obs_timeout_s, stop_timeout_s=settings.stop_timeout_s,
+                   max_step_fraction=settings.max_step_fraction,
+                   joint_limit_margin_rad=settings.joint_limit_margin_rad)
 
 
 @dataclass
