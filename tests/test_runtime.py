@@ -409,9 +409,9 @@ def test_the_index_first_entry_is_the_default_and_variant_picks_another(tiny, go
                            "full"], capture_output=True, text=True, env=env)
     _assert_bad(proc, "no full bundle ships for the task 'reach' (shipped for it: gcbc, goal)")
     report = tmp_path / "eval" / "report.json"
-    for module, args in (("cli", ["--goal", str(goal_png)]),
-                         ("evaluate", ["--task", "reach", "--difficulty", "d0", "--out", str(report)])):
-        proc = subprocess.run([sys.executable, "-m", f"hypergoal.runtime.{module}", *args, "--bundle",
+    for module, args in (("runtime.cli", ["--goal", str(goal_png)]),
+                         ("evaluation.evaluate", ["--task", "reach", "--difficulty", "d0", "--out", str(report)])):
+        proc = subprocess.run([sys.executable, "-m", f"hypergoal.{module}", *args, "--bundle",
                                str(models / "reach_gcbc"), "--variant", "goal"], capture_output=True, text=True, env=env)
         assert proc.returncode == 2 and "--variant goal asks for another model than the gcbc bundle" in proc.stderr
     assert not report.parent.exists()
