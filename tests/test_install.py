@@ -219,3 +219,7 @@ def test_a_fresh_venv_outside_the_repository_runs_the_quickstart(wheel, tmp_path
     proc = _venv_run(venv, "hypergoal-run", "--goal", "examples/pick_place/goal.png", cwd=work)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "goal" in proc.stdout and not list(work.iterdir())
+    proc = _venv_run(venv, "hypergoal-run", "--goal", "examples/stack/goal.png", "--max-steps", "2", "--json", cwd=work)
+    assert proc.returncode == 3, proc.stderr[-2000:]  # timeout: no goal in 2 steps
+    document = json.loads(proc.stdout)  # exactly one JSON document on stdout
+    assert Path(document["bundle"]).is_relative_to(venv) and document["commands_sent"] == 2
