@@ -123,6 +123,7 @@ def _main(argv: list[str] | None) -> int:
     bundle = args.bundle or default_bundle(task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads, trusted_key=args.trust)
     check_variant(args.variant, policy.variant, bundle)
+    log.info("bundle %s verified: %s variant, epsilon %s", bundle, policy.variant, policy.epsilon)
     policy.check_image(goal.image, f"goal image {args.goal}")
     cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
     arm = build_arm(args, goal.scene)
@@ -148,8 +149,12 @@ def _main(argv: list[str] | None) -> int:
         with arm:
             arm.wait_ready(cfg.ready_timeout_s)
             policy.check_arm_info(getattr(arm, "info", None), cfg.rate_hz)  # the arm's own joint limits and rate
+            log.info("arm %s ready; control loop at %g Hz for at most %d ticks", args.robot, cfg.rate_hz,
+                     cfg.max_steps)
             result = ControlLoop(arm, policy, cfg, sinks=sinks, stop=stop, started_ns=started_ns).run()
         summary = {**result.summary(), **summary}
+        log.info("run ended: %s (%s); %d commands sent, safety %s", result.result, result.reason,
+                 result.commands_sent, result.safety_counts)
     finally:
         signal.signal(signal.SIGINT, previous)
         for sink in sinks:  # also after a fault: what was recorded is kept, with its plot and video
