@@ -183,8 +183,8 @@ class GoalSpec:
     """Goal detection: done when the latent distance d(z_t, z_goal) < epsilon for ``hold_ticks`` ticks in a row.
 
     epsilon's upper bound: below ``calibration.non_goal_distance_median`` when calibrated (at that distance half the
-    frames where the task is not done would already count as the goal), else below ``latent_distance_max``, the
-    largest distance between two latents the exporter saw (at or above it every frame counts as the goal).
+    frames where the task is not done would already count as the goal), else below ``latent_distance_max``, an upper
+    bound on the distance between any two latents (at or above it every frame counts as the goal).
     """
 
     epsilon: float | None = spec("threshold on the latent distance; null turns goal detection off", gt=0)
@@ -192,8 +192,9 @@ class GoalSpec:
     hold_ticks: int = spec("consecutive ticks below epsilon before the goal counts as reached", ge=1, le=10_000)
     epsilon_source: str | None = spec("where epsilon came from (held-out demos, --epsilon)", default=None)
     calibration: Calibration | None = spec("the calibration report", default=None)
-    latent_distance_max: float | None = spec("largest distance between two latents seen at export", default=None,
-                                             gt=0)
+    latent_distance_max: float | None = spec("upper bound on the distance between two latents (the exporter: "
+                                             "2 sqrt(latent_dim) max|gain| of the encoder's final LayerNorm)",
+                                             default=None, gt=0)
 
     def check(self) -> None:
         if self.epsilon is None:
