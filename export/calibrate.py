@@ -50,7 +50,7 @@ def goal_threshold(ckpt: dict, path: Path, demos: list[HeldOutDemo], encode, eps
     calibration = ckpt.get("goal_calibration")
     where = "carried by the checkpoint"
     if calibration is None and demos:
-        calibration, where = calibrate(encode, demos, joints), "read here"
+        calibration, where = calibrate(encode, demos, joints), "calibrated here from their files"
     if epsilon is not None:
         log(f"goal threshold: epsilon {epsilon} as given by --epsilon")
         return float(epsilon), calibration, FROM_OPTION

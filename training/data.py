@@ -325,8 +325,8 @@ def _split_demos(per_file: list[list[_DemoSource]], cfg: DataConfig) -> tuple[li
             kept.append(src)
             decided.append(choice)
     if not kept:
-        raise DataError("the split masks of every file leave all of its demos out (no demo is in mask/train or "
-                        "mask/valid); fix the masks or set data.split_from_masks to false.")
+        raise DataError("the files' split masks leave every demo out (none is in mask/train or mask/valid); fix "
+                        "the masks or set data.split_from_masks to false.")
     drawn = [i for i, d in enumerate(decided) if d is None]
     is_valid = np.array([bool(d) for d in decided], dtype=bool)
     is_valid[drawn] = _split_by_demo(len(drawn), cfg.valid_fraction, cfg.split_seed)
