@@ -13,6 +13,7 @@ import yaml
 
 from hypergoal.export.bundle import export_bundle
 from hypergoal.evaluation.grid import Model, parse_model, report_path
+from tests.bundle_edit import edit_manifest
 from tests.export_fixtures import make_checkpoint
 
 #: the report fields that are timings, so differ from run to run
@@ -124,15 +125,13 @@ def test_a_bad_model_is_one_sentence_before_anything_runs(models, env, tmp_path)
     onnx.write_bytes(bytes(data))
     other = tmp_path / "other"
     shutil.copytree(models / "gcbc", other)
-    manifest = yaml.safe_load((other / "manifest.yaml").read_text())
-    manifest["training"]["tasks"] = ["reach"]
-    (other / "manifest.yaml").write_text(yaml.safe_dump(manifest))
+    edit_manifest(other, lambda m: m["training"].update(tasks=["reach"]))
     cases = {
         f"x={per_task}/{{task}}": f"model x on pick_place: no bundle folder at {per_task / 'pick_place'}; give the "
                                   f"folder hypergoal-export wrote.",
-        f"x={tmp_path / 'changed'}/{{task}}": f"model x on pick_place: {onnx} does not match the sha256 in the "
-                                              f"manifest (changed or corrupted); copy the bundle again or re-export "
-                                              f"it.",
+        f"x={tmp_path / 'changed'}/{{task}}": f"model x on pick_place: {onnx} does not match the sha256 in "
+                                              f"SHA256SUMS (changed or corrupted); copy the bundle again or "
+                                              f"re-export it.",
         f"x={other}": f"model x on pick_place: the bundle {other} was trained on reach, not pick_place; give each "
                       f"task its own bundle (x=.../{{task}}_...) or leave pick_place out of --tasks.",
         "x=full": "model x on reach: no full bundle ships for reach (models/index.yaml lists: goal); give it as "
