@@ -19,6 +19,8 @@ import numpy as np
 from hypergoal.cli_util import (EXIT_ERROR, EXIT_EXPERT_FAILED, EXIT_OK, EXIT_USAGE, add_common_options, make_parser,
                                  parse_args, print_summary, run_cli)
 from hypergoal.errors import HypergoalError
+from hypergoal.goal_scene import GoalScene
+from hypergoal.schema import parse, to_plain
 from hypergoal.video import write_video
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
 
@@ -85,8 +87,9 @@ def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
                                 "fovy_deg": camera.fovy_deg, "pos_m": list(camera.pos_m),
                                 "lookat_m": list(camera.lookat_m)},
             "image": out.name, "expert_steps": ep.num_samples}
+    goal = parse(GoalScene, meta, what="the goal.json being written", hint="report this", error=HypergoalError)
     _atomic_write(out, png.tobytes())
-    _atomic_write(out.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
+    _atomic_write(out.with_suffix(".json"), (json.dumps(to_plain(goal), indent=2) + "\n").encode())
     return {"out": str(out), "json": str(out.with_suffix(".json")), **scene, "expert_steps": ep.num_samples}
 
 
