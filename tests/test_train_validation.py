@@ -28,6 +28,7 @@ from hypergoal.training.cli import main as train_main
 from hypergoal.training.config import TrainConfig
 from hypergoal.training.data import HELD_OUT_FRAMES, DataConfig, DemoStore
 from hypergoal.training.goal_threshold import calibrate
+from tests.export_fixtures import make_checkpoint
 from tests.train_fixtures import write_config, write_demos
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -341,3 +342,23 @@ def test_a_run_without_validation_demos_exports_only_with_epsilon(tmp_path):
     assert load_checkpoint(ckpt)["goal_calibration"] is None and load_checkpoint(ckpt)["held_out_frames"] == []
     with pytest.raises(HypergoalError, match="carries no goal threshold because its training had no validation"):
         export_bundle(ckpt, tmp_path / "bundle", **QUIET)
+
+
+def test_an_old_checkpoint_next_to_its_demos_is_calibrated_there_as_training_would(tmp_path):
+    demos = demo_file(tmp_path / "d.hdf5")
+    carried = make_checkpoint(tmp_path / "new.pt", "goal", demos, seed=4)
+    old = make_checkpoint(tmp_path / "old.pt", "goal", demos, seed=4, carry=False)  # the same weights
+    logs = []
+    export_bundle(old, tmp_path / "old", log=logs.append)
+    goal = read_manifest(tmp_path / "old").raw["goal"]
+    assert goal["epsilon_source"] == "held-out demos" and goal["calibration"]["demos"] == 2
+    assert goal["epsilon"] == pytest.approx(load_checkpoint(carried)["goal_calibration"]["epsilon"], rel=1e-3)
+    assert any("(calibrated here from their files)" in line for line in logs), logs
+
+
+def test_masks_that_leave_every_demo_out_are_refused(tmp_path):
+    path = demo_file(tmp_path / "d.hdf5", masks={"train": [], "valid": []})
+    with pytest.raises(HypergoalError) as err:
+        DemoStore.load([path], DataConfig(image_size_px=16))
+    assert str(err.value) == ("the files' split masks leave every demo out (none is in mask/train or mask/valid); "
+                              "fix the masks or set data.split_from_masks to false.")
