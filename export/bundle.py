@@ -7,6 +7,7 @@ place, so a failed export leaves no bundle (and an existing one untouched unless
 from __future__ import annotations
 
 import datetime
+import math
 import os
 import shutil
 import time
@@ -149,6 +150,9 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
     sign_key = None if sign_key is None else Path(sign_key)
     if sign_key is not None:
         signing_key(sign_key)  # a missing or wrong key fails before the export's work, not after it
+    if epsilon is not None and not (math.isfinite(epsilon) and epsilon > 0):
+        raise ExportError(f"--epsilon must be a positive number, got {epsilon}; give the goal threshold on the latent "
+                          f"distance (docs/bundle.md has its bound).")
     if int8 and fp16:
         raise ExportError("--int8 and --fp16 are two ways to shrink the same weights; pass one of them.")
     _check_out(out, force)

@@ -233,3 +233,15 @@ def test_connect_checks_the_bundle_against_a_real_bridges_ctl_info(rig, tmp_path
                  "([-2.8973, 2.5000] rad)")
     finally:
         bridge.stop()
+
+
+def test_export_refuses_a_bad_epsilon_or_signing_key_before_it_writes_anything(rig, tmp_path):
+    ckpt = rig["root"] / "m.pt"
+    for extra, phrase in ((["--epsilon", "nan"], "--epsilon must be a positive number, got nan"),
+                          (["--epsilon", "-1"], "--epsilon must be a positive number, got -1.0"),
+                          (["--epsilon", "1e-6", "--sign", str(tmp_path / "none.pem")], "cannot read the signing key"),
+                          (["--epsilon", "1e-6", "--sign", str(rig["keys"]["ours"][1])], "cannot read the signing key")):
+        proc = subprocess.run([sys.executable, "-m", "hypergoal.export.cli", str(ckpt), "--out", str(tmp_path / "b"),
+                               *extra], capture_output=True, text=True)
+        assert proc.returncode == 1 and phrase in proc.stderr, (extra, proc.stderr)
+        assert "Traceback" not in proc.stderr and not (tmp_path / "b").exists()
