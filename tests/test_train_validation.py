@@ -362,3 +362,18 @@ def test_masks_that_leave_every_demo_out_are_refused(tmp_path):
         DemoStore.load([path], DataConfig(image_size_px=16))
     assert str(err.value) == ("the files' split masks leave every demo out (none is in mask/train or mask/valid); "
                               "fix the masks or set data.split_from_masks to false.")
+
+
+def test_a_checkpoint_with_a_two_wide_gripper_is_refused_by_the_export(tmp_path):
+    """What hypergoal-train now refuses, a checkpoint trained elsewhere may still hold: 9 proprio values."""
+    demos = demo_file(tmp_path / "d.hdf5")
+    with h5py.File(demos, "r+") as f:
+        for d in range(8):
+            del f[f"data/demo_{d}/obs/gripper"]
+            f[f"data/demo_{d}"].create_dataset("obs/gripper", data=np.full((FRAMES, 2), 0.5, np.float32))
+    ckpt = make_checkpoint(tmp_path / "m.pt", "gcbc", demos)
+    with pytest.raises(HypergoalError) as err:
+        export_bundle(ckpt, tmp_path / "b", **QUIET)
+    assert str(err.value) == ("the model reads 9 proprioception values but the panda arm reports 7 joint positions + "
+                              "1 gripper opening; retrain it on data of that arm.")
+    assert not (tmp_path / "b").exists()
