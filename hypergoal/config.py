@@ -8,7 +8,6 @@ their code. Each schema is also written as JSON Schema into ``docs/schemas/`` (`
 from __future__ import annotations
 
 import importlib.util
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,8 @@ def _config_dir() -> Path:
 CONFIG_DIR = _config_dir()
 #: the largest image side a camera, a bundle or a goal image may have [px]
 IMAGE_SIDE_MAX_PX = 4096
+#: a config file larger than this is refused unread [bytes]
+CONFIG_MAX_BYTES = 1 << 20
 #: the fastest control rate a config, a bundle or a run may ask for [Hz]
 MAX_RATE_HZ = 1000.0
 
@@ -40,35 +41,29 @@ def config_path(relative: str) -> Path:
 
 
 def load_yaml(path: Path | str) -> dict[str, Any]:
-    """Read a YAML mapping, with a clear error when the file is missing or not a mapping."""
+    """Read a YAML mapping, with a clear error when the file is missing, too large, unreadable or not a mapping."""
     path = Path(path)
     try:
+        if path.stat().st_size > CONFIG_MAX_BYTES:
+            raise ConfigError(f"config file {path} is larger than {CONFIG_MAX_BYTES >> 20} MiB, far more than a "
+                              f"config; check the path.")
         text = path.read_text()
     except OSError as err:
-        raise ConfigError(f"cannot read config file {path} ({err.strerror or err}); check the path.") from err
+        raise ConfigError(f"cannot read config file {path} ({err.strerror or err}); check the path.") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not UTF-8 text; give a YAML file.") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"config file {path} is not valid YAML ({err}); fix its syntax.") from err
+        where = getattr(err, "problem_mark", None)
+        at = f" at line {where.line + 1}" if where is not None else ""
+        raise ConfigError(f"config file {path} is not valid YAML{at} ({getattr(err, 'problem', None) or 'syntax'}); "
+                          f"fix its syntax.") from None
+    except RecursionError:
+        raise ConfigError(f"config file {path} nests too deeply to be a config; fix it.") from None
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path} must hold a mapping at its top level.")
     return data
-
-
-def require_finite(name: str, values: Any, *, positive: bool = False) -> tuple[float, ...]:
-    """Return ``values`` (a number or a list) as a tuple of floats, refusing NaN, inf and (optionally) values <= 0."""
-    items = values if isinstance(values, (list, tuple)) else [values]
-    try:
-        floats = tuple(float(v) for v in items)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"config value {name} must be numbers, got {values!r}.") from err
-    if not floats:
-        raise ConfigError(f"config value {name} must hold at least one number, got {values!r}.")
-    if not all(math.isfinite(v) for v in floats):
-        raise ConfigError(f"config value {name} must be finite, got {values!r}.")
-    if positive and not all(v > 0 for v in floats):
-        raise ConfigError(f"config value {name} must be positive, got {values!r}.")
-    return floats
 
 
 @dataclass(frozen=True)

@@ -205,6 +205,18 @@ def test_any_value_in_any_config_file_is_taken_or_refused_in_one_sentence(tmp_pa
         assert "\n" not in str(err) and str(err).endswith(".")
 
 
+@FUZZ
+@given(data=st.binary(max_size=300) | st.text(max_size=300).map(str.encode))
+def test_any_config_file_bytes_are_taken_or_refused_in_one_sentence(tmp_path, data):
+    path = tmp_path / "runtime.yaml"
+    path.write_bytes(data)
+    for load in (load_runtime_settings, load_arm_config):
+        try:
+            load(path)
+        except ConfigError as err:
+            assert "\n" not in str(err)
+
+
 def test_a_config_value_names_its_key_and_the_shipped_file(tmp_path):
     raw = yaml.safe_load((CONFIG_DIR / "runtime.yaml").read_text())
     (tmp_path / "runtime.yaml").write_text(yaml.safe_dump({**raw, "stop_timeout_s": 0.1}))

@@ -10,7 +10,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from hypergoal.config import config_path, load_yaml, require_finite
+from hypergoal.config import load_tasks_config
 from hypergoal.errors import ConfigError, UsageError
 
 DIFFICULTIES = ("d0", "d1", "d2")
@@ -30,23 +30,14 @@ class Difficulty:
 
 
 def load_difficulty(name: str) -> Difficulty:
-    """Load difficulty ``name`` (d0, d1 or d2) from ``config/tasks.yaml``."""
-    path = config_path("tasks.yaml")
-    raw = load_yaml(path)
-    try:
-        levels = raw["difficulties"]
-        if name not in levels:
-            raise UsageError(f"unknown difficulty {name!r}; difficulties are: {', '.join(sorted(levels))}.")
-        level = levels[name]
-        return Difficulty(
-            name=name,
-            position_jitter_m=require_finite(f"{name}.position_jitter_m", level["position_jitter_m"])[0],
-            yaw_jitter_rad=require_finite(f"{name}.yaw_jitter_rad", level["yaw_jitter_rad"])[0],
-            mirror_layout=bool(level["mirror_layout"]),
-            min_separation_m=require_finite("min_separation_m", raw["min_separation_m"], positive=True)[0],
-        )
-    except KeyError as err:
-        raise ConfigError(f"config file {path} lacks the key {err}; see the shipped config/tasks.yaml.") from err
+    """Load difficulty ``name`` (d0, d1 or d2) from ``config/tasks.yaml`` (validated by its schema,
+    :class:`hypergoal.config.TasksFile`)."""
+    tasks = load_tasks_config()
+    if name not in tasks.difficulties:
+        raise UsageError(f"unknown difficulty {name!r}; difficulties are: {', '.join(sorted(tasks.difficulties))}.")
+    level = tasks.difficulties[name]
+    return Difficulty(name=name, position_jitter_m=level.position_jitter_m, yaw_jitter_rad=level.yaw_jitter_rad,
+                      mirror_layout=level.mirror_layout, min_separation_m=tasks.min_separation_m)
 
 
 @dataclass(frozen=True)
