@@ -245,3 +245,15 @@ def test_export_refuses_a_bad_epsilon_or_signing_key_before_it_writes_anything(r
                                *extra], capture_output=True, text=True)
         assert proc.returncode == 1 and phrase in proc.stderr, (extra, proc.stderr)
         assert "Traceback" not in proc.stderr and not (tmp_path / "b").exists()
+
+
+def test_without_cryptography_trust_says_which_extra_to_install(rig, monkeypatch):
+    """The package is installed here, so its absence is simulated: Python treats a None entry in sys.modules as
+    a module that cannot be imported."""
+    for name in [m for m in sys.modules if m == "cryptography" or m.startswith("cryptography.")]:
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, "cryptography", None)
+    with pytest.raises(BundleError, match=r"need the cryptography package; install it with pip install "
+                                          r"'hypergoal\[trust\]'\.$"):
+        read_manifest(rig["signed"], trusted_key=rig["keys"]["ours"][1])
+    assert read_manifest(rig["signed"]).variant == "gcbc"  # digests alone need nothing beyond the base install
