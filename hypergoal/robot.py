@@ -1,4 +1,5 @@
-"""The robot description shared by the runtime, drivers and the simulator (``config/robots/*.yaml``, :class:`RobotFile`)."""
+"""The robot description shared by the runtime, drivers and the simulator (``config/robots/*.yaml``, one schema:
+:class:`RobotFile`)."""
 
 from __future__ import annotations
 

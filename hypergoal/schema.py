@@ -9,8 +9,9 @@ Every file format hypergoal reads (the bundle manifest, goal.json, the config fi
 :func:`parse` turns a mapping read from YAML or JSON into that tree or raises one sentence naming the key, what it
 must be and what was given; :func:`json_schema` writes the same tree as JSON Schema (draft 2020-12) for clients in
 other languages (``python docs/schemas/make_schemas.py`` writes them all). Field types understood: ``bool``,
-``int``, ``float`` (always finite; text that reads as a number is taken, as PyYAML reads ``1e-6``), ``str``, ``Literal[...]``, unions (``X | None``), ``tuple[X, ...]``,
-``dict[str, X]``, nested schema dataclasses and ``Any`` (free JSON-like values, bounded in depth and size).
+``int``, ``float`` (always finite; text that reads as a number is taken, as PyYAML reads ``1e-6`` as text),
+``str``, ``Literal[...]``, unions (``X | None``), ``tuple[X, ...]``, ``dict[str, X]``, nested schema dataclasses
+and ``Any`` (free JSON-like values, bounded in depth and size).
 A class sets ``EXTRA_KEYS = True`` to keep keys it does not know (they are ignored, not refused), and may define
 ``check(self)`` for rules across fields, raising :class:`Invalid`.
 Pure Python: the robot side imports it without pydantic.

@@ -217,7 +217,8 @@ def test_connect_checks_the_bundle_against_a_real_bridges_ctl_info(rig, tmp_path
     robot["joint_upper_rad"][0] = 2.5  # an arm configured with a narrower joint 1
     (tmp_path / "narrow.yaml").write_text(yaml.safe_dump(robot))
     narrow = tmp_path / "bridge_narrow.yaml"
-    narrow.write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()), "description": str(tmp_path / "narrow.yaml")}))
+    narrow.write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()),
+                                      "description": str(tmp_path / "narrow.yaml")}))
     bridge = BridgeProcess(config, "zenoh").start()
     try:
         _refused(_run("--goal", rig["goal"], "--bundle", rig["unsigned"], "--robot", config, "--rate-hz", 50),
@@ -240,7 +241,8 @@ def test_export_refuses_a_bad_epsilon_or_signing_key_before_it_writes_anything(r
     for extra, phrase in ((["--epsilon", "nan"], "--epsilon must be a positive number, got nan"),
                           (["--epsilon", "-1"], "--epsilon must be a positive number, got -1.0"),
                           (["--epsilon", "1e-6", "--sign", str(tmp_path / "none.pem")], "cannot read the signing key"),
-                          (["--epsilon", "1e-6", "--sign", str(rig["keys"]["ours"][1])], "cannot read the signing key")):
+                          (["--epsilon", "1e-6", "--sign", str(rig["keys"]["ours"][1])],
+                           "cannot read the signing key")):
         proc = subprocess.run([sys.executable, "-m", "hypergoal.export.cli", str(ckpt), "--out", str(tmp_path / "b"),
                                *extra], capture_output=True, text=True)
         assert proc.returncode == 1 and phrase in proc.stderr, (extra, proc.stderr)
