@@ -1,4 +1,4 @@
-"""Write the JSON Schema of every hypergoal file format into this folder (docs/bundle.md, docs/config.md).
+"""Write the JSON Schema of every hypergoal file format into this folder (docs/bundle.md lists them).
 
     python docs/schemas/make_schemas.py          # rewrite the .schema.json files
     python docs/schemas/make_schemas.py --check  # exit 1 when a committed file differs from the code
