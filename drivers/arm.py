@@ -110,6 +110,18 @@ class Arm(abc.ABC):
         return False
 
     @property
+    def holding(self) -> bool:
+        """Whether the arm side's latest state says it holds position instead of following commands (watchdog,
+        disabled, e-stopped); False where the arm reports no such flag."""
+        return False
+
+    @property
+    def host_lost(self) -> bool:
+        """Whether the arm side's latest state says it stopped listening to this host (CAN: HOST_LOST); False
+        where the transport has no such flag."""
+        return False
+
+    @property
     def link_alive(self) -> bool:
         """Whether the arm side is reachable now (its liveliness token or heartbeat); an in-process arm always is.
         Informational: the runtime judges staleness from ``stamp_ns``."""

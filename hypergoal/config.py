@@ -181,6 +181,10 @@ class RuntimeSettings:
     max_step_fraction: float = spec("max |target - measured| per tick = fraction x velocity limit x period",
                                     gt=0, le=10)
     joint_limit_margin_rad: float = spec("targets stay this far inside the joint limits [rad]", ge=0, le=0.5)
+    feedback_speed_fraction: float = spec("a measured joint moving faster than fraction x velocity limit: stop "
+                                          "(exit code 4)", gt=0, le=100)
+    tracking_error_max_steps: float = spec("a measured joint further than this many max steps from its last "
+                                           "command: stop (exit code 4)", gt=0, le=100)
 
     def check(self) -> None:
         if self.stop_timeout_s < self.obs_timeout_s:

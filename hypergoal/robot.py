@@ -17,8 +17,10 @@ from hypergoal.schema import Invalid, parse, spec
 class RobotDescription:
     """Joint names, limits and home pose of an arm with a parallel gripper.
 
-    Arrays have shape (n_joints,) and are in radians (or rad/s); the gripper is described by its
+    Arrays have shape (n_joints,) and are in radians (or rad/s, rad/s², rad/s³); the gripper is described by its
     maximal opening [m]. Gripper commands and readings are opening fractions in [0, 1] (1 = open).
+    ``joint_acceleration_max_rad_s2`` / ``joint_jerk_max_rad_s3`` (None where the file gives none: not limited)
+    and ``missed_command_periods_max`` (None: no such stop) are what the arm side enforces (docs/protocol.md §3).
     """
 
     name: str
@@ -28,6 +30,9 @@ class RobotDescription:
     joint_velocity_max_rad_s: np.ndarray
     home_rad: np.ndarray
     gripper_width_max_m: float
+    joint_acceleration_max_rad_s2: np.ndarray | None = None
+    joint_jerk_max_rad_s3: np.ndarray | None = None
+    missed_command_periods_max: int | None = None
 
     @property
     def n_joints(self) -> int:
@@ -46,11 +51,21 @@ class RobotFile:
     joint_velocity_max_rad_s: tuple[float, ...] = spec("joint velocity limits [rad/s]", items_gt=0)
     home_rad: tuple[float, ...] = spec("home pose [rad], inside the limits")
     gripper_width_max_m: float = spec("the gripper's maximal opening [m]", gt=0, le=1)
+    joint_acceleration_max_rad_s2: tuple[float, ...] | None = spec(
+        "joint acceleration limits the arm side enforces on commanded motion [rad/s^2] (omitted: none)",
+        default=None, items_gt=0)
+    joint_jerk_max_rad_s3: tuple[float, ...] | None = spec(
+        "joint jerk limits the arm side enforces on commanded motion [rad/s^3] (omitted: none)", default=None,
+        items_gt=0)
+    missed_command_periods_max: int | None = spec(
+        "the arm side holds after this many consecutive control periods without a command while it moves "
+        "(omitted: only the command watchdog)", default=None, ge=1, le=1000)
 
     def check(self) -> None:
         n = len(self.joint_names)
-        for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad"):
-            if len(getattr(self, key)) != n:
+        for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad",
+                    "joint_acceleration_max_rad_s2", "joint_jerk_max_rad_s3"):
+            if getattr(self, key) is not None and len(getattr(self, key)) != n:
                 raise Invalid(key, f"has {len(getattr(self, key))} values for {n} joints; give one value per joint")
         for name, lo, hi, home in zip(self.joint_names, self.joint_lower_rad, self.joint_upper_rad, self.home_rad):
             if not lo < hi:
@@ -79,7 +94,11 @@ def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
                 error=ConfigError)
     arrays = {key: np.array(getattr(doc, key), dtype=np.float64)
               for key in ("joint_lower_rad", "joint_upper_rad", "joint_velocity_max_rad_s", "home_rad")}
+    for key in ("joint_acceleration_max_rad_s2", "joint_jerk_max_rad_s3"):
+        if getattr(doc, key) is not None:
+            arrays[key] = np.array(getattr(doc, key), dtype=np.float64)
     for arr in arrays.values():
         arr.setflags(write=False)
     return RobotDescription(name=doc.name or path.stem, joint_names=doc.joint_names,
-                            gripper_width_max_m=doc.gripper_width_max_m, **arrays)
+                            gripper_width_max_m=doc.gripper_width_max_m,
+                            missed_command_periods_max=doc.missed_command_periods_max, **arrays)

@@ -4,7 +4,10 @@ Deadlines: tick k is due at start + k * period; a tick that starts more than one
 ticks as missed and the schedule moves on (no burst of catch-up commands). An arm with ``lockstep`` (the in-process
 simulator, which advances one control period per command) is driven as fast as it answers.
 Stale observation (older than ``obs_timeout_s``, or implausible: non-finite joints, a frame of another size) ->
-hold the last good measured position; stale for ``stop_timeout_s`` -> stop (exit 4). E-stop -> stop at once (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
+hold the last good measured position; stale for ``stop_timeout_s`` -> stop (exit 4). E-stop -> stop at once (exit 4).
+Joint feedback that fails :class:`FeedbackCheck` (a joint faster than the arm can move, or far from its last
+command), an arm that reports it lost this host (HOST_LOST), or one that reports holding for ``stop_timeout_s``
+while commanded -> hold the last command and stop (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
 consecutive ticks (exit 0). No goal within ``max_steps`` -> exit 3. A stop request (Ctrl-C) -> hold, exit 130.
 Nothing is logged or allocated per tick beyond small scalars; telemetry goes to the sinks (``--record``'s
 :class:`Recorder`, ``--rerun``'s :class:`RerunLog`), which copy a tick into a preallocated ring and write it from
@@ -27,7 +30,7 @@ from hypergoal.config import MAX_RATE_HZ, load_runtime_settings
 from hypergoal.errors import UsageError
 from hypergoal.drivers.arm import Arm, ArmFault
 from hypergoal.runtime.policy import Policy
-from hypergoal.runtime.safety import REASONS, SafetyFilter
+from hypergoal.runtime.safety import REASONS, FeedbackCheck, SafetyFilter
 
 EXIT_GOAL = EXIT_OK
 #: the safety-flag bit of a hold for want of a fresh observation (bit k: ``REASONS[k]``)
@@ -51,6 +54,8 @@ class LoopConfig:
     goal_hold_ticks: int
     max_step_fraction: float
     joint_limit_margin_rad: float
+    feedback_speed_fraction: float
+    tracking_error_max_steps: float
 
     @classmethod
     def load(cls, policy: Policy, *, rate_hz: float | None = None, max_steps: int | None = None,
@@ -67,7 +72,9 @@ class LoopConfig:
                    goal_hold_ticks=policy.goal_hold_ticks, ready_timeout_s=settings.ready_timeout_s,
                    obs_timeout_s=settings.obs_timeout_s, stop_timeout_s=settings.stop_timeout_s,
                    max_step_fraction=settings.max_step_fraction,
-                   joint_limit_margin_rad=settings.joint_limit_margin_rad)
+                   joint_limit_margin_rad=settings.joint_limit_margin_rad,
+                   feedback_speed_fraction=settings.feedback_speed_fraction,
+                   tracking_error_max_steps=settings.tracking_error_max_steps)
 
 
 @dataclass
@@ -135,6 +142,31 @@ class ControlLoop:
         self.started_ns = started_ns or time.monotonic_ns()
         self.safety = SafetyFilter.for_robot(arm.robot, cfg.rate_hz, max_step_fraction=cfg.max_step_fraction,
                                              joint_limit_margin_rad=cfg.joint_limit_margin_rad)
+        self.feedback = FeedbackCheck.for_robot(arm.robot, cfg.rate_hz, self.safety,
+                                                feedback_speed_fraction=cfg.feedback_speed_fraction,
+                                                tracking_error_max_steps=cfg.tracking_error_max_steps)
+
+    def _not_listening(self, now_ns: int, holding_since_ns: int | None) -> str | None:
+        """One sentence when the arm reports it stopped following this host, else None."""
+        if self.arm.host_lost:
+            return ("the arm reports it lost this host's heartbeat (HOST_LOST) and ignores its commands; check the "
+                    "link to the arm and start the run again")
+        if holding_since_ns is not None and now_ns - holding_since_ns > self.cfg.stop_timeout_s * 1e9:
+            return (f"the arm has held position for {self.cfg.stop_timeout_s:g} s while commanded (its watchdog, a "
+                    f"disable or a missed-command stop); it does not follow this host")
+        return None
+
+    def _hold_commanded(self, state) -> int:
+        """Tell the arm to stay at its last command; 1 if that went out, 0 if the arm is gone."""
+        if state is None:
+            return 0
+        hold = np.zeros(self.arm.robot.n_joints)
+        g = self.safety.hold_commanded(state.joint_pos_rad, state.gripper, hold)
+        try:
+            self.arm.send(hold, g)
+        except ArmFault:
+            return 0
+        return 1
 
     def run(self) -> RunResult:
         cfg, arm, policy = self.cfg, self.arm, self.policy
@@ -147,6 +179,7 @@ class ControlLoop:
         obs_timeout_ns, stop_timeout_ns = int(cfg.obs_timeout_s * 1e9), int(cfg.stop_timeout_s * 1e9)
         result, reason = "timeout", f"no goal within {n} steps"
         missed, below, stale_since, first_command_ns, last_state = 0, 0, None, None, None
+        holding_since = None
         steps, sent = 0, 0
         next_ns = time.monotonic_ns()
         for step in range(n):
@@ -175,6 +208,13 @@ class ControlLoop:
                 break
             state, frame = arm.read_state(), arm.read_image()
             now_ns = time.monotonic_ns()
+            commanded = first_command_ns is not None and state is not None and state.stamp_ns > first_command_ns
+            holding_since = (holding_since or now_ns) if commanded and arm.holding else None
+            problem = self._not_listening(now_ns, holding_since)
+            if problem:
+                sent += self._hold_commanded(last_state)
+                result, reason, steps = "safety_stop", problem, step
+                break
             if (state is None or frame is None or now_ns - state.stamp_ns > obs_timeout_ns
                     or now_ns - frame.stamp_ns > obs_timeout_ns or not _plausible(state, frame, policy)):
                 stale_since = stale_since if stale_since is not None else now_ns
@@ -196,7 +236,14 @@ class ControlLoop:
                     break
                 steps = step + 1
                 continue
-            stale_since, last_state = None, state
+            stale_since = None
+            problem = self.feedback.check(state.joint_pos_rad, state.stamp_ns, self.safety.last_rad)
+            if problem:
+                self.safety.counts["implausible_feedback"] += 1
+                sent += self._hold_commanded(last_state or state)
+                result, reason, steps = "safety_stop", problem, step
+                break
+            last_state = state
             out = policy.step(frame.image, state.joint_pos_rad, state.gripper)
             counts_before = [self.safety.counts[r] for r in REASONS] if self.sinks else None
             g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)

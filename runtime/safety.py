@@ -1,5 +1,7 @@
-"""The safety filter every command passes (DESIGN §5): joint limits, max step per tick, gripper range, and
-non-finite output -> hold. On any doubt the arm holds position."""
+"""The safety filter every command passes (DESIGN §5): joint limits, max step per tick against both the measured
+position and the last command sent, gripper range, and non-finite output -> hold. :class:`FeedbackCheck` judges
+each measured state before it is trusted (no joint moving faster than the arm can, none far from where it was
+commanded): feedback such as spoofed CAN frames cannot move the arm beyond one step from its last command."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import numpy as np
 from hypergoal.robot import RobotDescription
 
 #: why the filter changed a command (counted per run)
-REASONS = ("joint_limit", "max_step", "gripper_range", "non_finite", "stale_observation")
+REASONS = ("joint_limit", "max_step", "gripper_range", "non_finite", "stale_observation", "implausible_feedback")
 
 
 @dataclass
@@ -18,13 +20,16 @@ class SafetyFilter:
     """Limits for one arm at one control rate.
 
     ``lower_rad``/``upper_rad`` (J,): joint limits less the margin; ``max_step_rad`` (J,): largest allowed
-    |target - measured| per tick (velocity limit x period x fraction). ``counts``: commands changed, per reason.
+    |target - measured| and |target - last command| per tick (velocity limit x period x fraction).
+    ``last_rad`` (J,): the targets of the last command this filter let out (None before the first).
+    ``counts``: commands changed, per reason.
     """
 
     lower_rad: np.ndarray
     upper_rad: np.ndarray
     max_step_rad: np.ndarray
     counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REASONS, 0))
+    last_rad: np.ndarray | None = None
 
     @classmethod
     def for_robot(cls, robot: RobotDescription, control_hz: float, *, max_step_fraction: float = 1.0,
@@ -34,9 +39,24 @@ class SafetyFilter:
         step = np.asarray(robot.joint_velocity_max_rad_s, np.float64) * max_step_fraction / control_hz
         return cls(lower, upper, step)
 
+    def _sent(self, out: np.ndarray) -> None:
+        if self.last_rad is None:
+            self.last_rad = out.copy()
+        else:
+            self.last_rad[:] = out
+
     def hold(self, joint_pos_rad: np.ndarray, gripper: float, out: np.ndarray) -> float:
         """Targets that keep the arm where it is (measured positions, clamped into the limits)."""
         np.clip(joint_pos_rad, self.lower_rad, self.upper_rad, out=out)
+        self._sent(out)
+        return float(np.clip(gripper, 0.0, 1.0)) if np.isfinite(gripper) else 1.0
+
+    def hold_commanded(self, joint_pos_rad: np.ndarray, gripper: float, out: np.ndarray) -> float:
+        """Targets that keep the arm where it was last commanded (``last_rad``; the measured positions before any
+        command), for a stop whose cause is the feedback itself."""
+        if self.last_rad is None:
+            return self.hold(joint_pos_rad, gripper, out)
+        out[:] = self.last_rad
         return float(np.clip(gripper, 0.0, 1.0)) if np.isfinite(gripper) else 1.0
 
     def filter(self, targets_rad: np.ndarray, gripper: float, joint_pos_rad: np.ndarray, gripper_now: float,
@@ -44,21 +64,79 @@ class SafetyFilter:
         """Write safe joint targets (J,) [rad] into ``out`` and return the safe gripper opening.
 
         ``targets_rad``/``gripper`` are the policy's; ``joint_pos_rad``/``gripper_now`` the arm's measured state.
-        Non-finite anywhere -> hold (measured positions, current gripper). Otherwise the step from the measured
-        position is clipped to ``max_step_rad``, the result to the joint limits, the gripper to [0, 1].
+        Non-finite anywhere -> hold (measured positions, current gripper). Otherwise the target is clipped to within
+        ``max_step_rad`` of the measured position and of the last command; a joint whose measured position lies
+        more than two steps from its last command (the two bounds do not meet) keeps its last command
+        (``implausible_feedback``). The result is clipped to the joint limits, the gripper to [0, 1].
         """
         if not (np.all(np.isfinite(targets_rad)) and np.isfinite(gripper)):
             self.counts["non_finite"] += 1
             return self.hold(joint_pos_rad, gripper_now, out)
-        np.subtract(targets_rad, joint_pos_rad, out=out)
-        if np.any(np.abs(out) > self.max_step_rad):
+        step = self.max_step_rad
+        if self.last_rad is None:
+            low, high = joint_pos_rad - step, joint_pos_rad + step
+        else:
+            low = np.maximum(joint_pos_rad, self.last_rad) - step
+            high = np.minimum(joint_pos_rad, self.last_rad) + step
+            apart = low > high
+            if apart.any():
+                self.counts["implausible_feedback"] += 1
+                low = np.where(apart, self.last_rad, low)
+                high = np.where(apart, self.last_rad, high)
+        np.clip(targets_rad, low, high, out=out)
+        if np.any(out != targets_rad):
             self.counts["max_step"] += 1
-            np.clip(out, -self.max_step_rad, self.max_step_rad, out=out)
-        out += joint_pos_rad
         if np.any(out < self.lower_rad) or np.any(out > self.upper_rad):
             self.counts["joint_limit"] += 1
             np.clip(out, self.lower_rad, self.upper_rad, out=out)
+        self._sent(out)
         if not 0.0 <= gripper <= 1.0:
             self.counts["gripper_range"] += 1
             gripper = min(max(gripper, 0.0), 1.0)
         return float(gripper)
+
+
+class FeedbackCheck:
+    """Whether measured joint states are plausible before the loop trusts them.
+
+    A joint whose measured position moved faster than ``speed_max_rad_s`` (J,) [rad/s] between two states (over
+    their arrival interval, at least ``period_s``), or lies more than ``tracking_max_rad`` (J,) [rad] from the last
+    command, is implausible: the arm cannot move so, so the state is spoofed, corrupted or the arm is not following.
+    """
+
+    def __init__(self, robot: RobotDescription, speed_max_rad_s: np.ndarray, tracking_max_rad: np.ndarray,
+                 period_s: float):
+        self.joint_names = robot.joint_names
+        self.speed_max_rad_s = np.asarray(speed_max_rad_s, np.float64)
+        self.tracking_max_rad = np.asarray(tracking_max_rad, np.float64)
+        self.period_s = float(period_s)
+        self._last_pos: np.ndarray | None = None
+        self._last_stamp_ns = 0
+
+    @classmethod
+    def for_robot(cls, robot: RobotDescription, control_hz: float, safety: SafetyFilter, *,
+                  feedback_speed_fraction: float, tracking_error_max_steps: float) -> FeedbackCheck:
+        speed = np.asarray(robot.joint_velocity_max_rad_s, np.float64) * feedback_speed_fraction
+        return cls(robot, speed, safety.max_step_rad * tracking_error_max_steps, 1.0 / control_hz)
+
+    def check(self, joint_pos_rad: np.ndarray, stamp_ns: int, last_command_rad: np.ndarray | None) -> str | None:
+        """None when the state (positions (J,) [rad], arrival [ns]) is plausible, else one sentence why not."""
+        if self._last_pos is not None and stamp_ns != self._last_stamp_ns:
+            dt_s = max((stamp_ns - self._last_stamp_ns) * 1e-9, self.period_s)
+            moved = np.abs(joint_pos_rad - self._last_pos)
+            fast = moved > self.speed_max_rad_s * dt_s
+            if fast.any():
+                j = int(np.argmax(moved - self.speed_max_rad_s * dt_s))
+                return (f"the measured {self.joint_names[j]} moved {moved[j]:.3f} rad in {dt_s:.3f} s, faster than "
+                        f"the arm can ({self.speed_max_rad_s[j]:.3g} rad/s); the joint feedback is implausible "
+                        f"(spoofed, corrupted or a faulty encoder), so the arm holds its last command")
+        self._last_pos, self._last_stamp_ns = np.array(joint_pos_rad, np.float64), stamp_ns
+        if last_command_rad is not None:
+            error = np.abs(joint_pos_rad - last_command_rad)
+            far = error > self.tracking_max_rad
+            if far.any():
+                j = int(np.argmax(error - self.tracking_max_rad))
+                return (f"the measured {self.joint_names[j]} is {error[j]:.3f} rad from its last command (at most "
+                        f"{self.tracking_max_rad[j]:.3f} rad is plausible); the joint feedback is implausible or the "
+                        f"arm is not following, so it holds its last command")
+        return None

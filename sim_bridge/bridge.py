@@ -26,6 +26,7 @@ from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm_config import ArmConfig, load_arm_config, require
 from hypergoal.errors import ConfigError, HypergoalError
 from hypergoal.ros2 import Ros2Topics
+from hypergoal.sim_bridge.arm_limits import MissedCommandStop
 from hypergoal.sim_bridge.command_gate import CommandGate
 from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS, check_difficulty
 from hypergoal.wire import PROTOCOL_VERSION, DropCounter, StateFlag, ZenohKeys
@@ -57,6 +58,7 @@ class Bridge:
         self.sim = SimArm(sim_config=self.sim_config, robot=config.robot)
         self.scene = scene
         self.gate = CommandGate(config.command_timeout_s)
+        self.missed = MissedCommandStop(config.robot.missed_command_periods_max)
         self.drops = DropCounter()
         self.ticks = self.overruns = 0
         self._reset(*scene)
@@ -92,6 +94,7 @@ class Bridge:
         check_difficulty(difficulty)
         obs = self.sim.reset(task, difficulty, int(seed), render=False)
         self.gate.reset(obs.gripper)
+        self.missed.reset()
         self.scene = (task, difficulty, int(seed))
         return {"task": task, "difficulty": difficulty, "seed": int(seed)}
 
@@ -102,6 +105,7 @@ class Bridge:
                 "joint_names": list(robot.joint_names), "joint_lower_rad": robot.joint_lower_rad.tolist(),
                 "joint_upper_rad": robot.joint_upper_rad.tolist(),
                 "joint_velocity_max_rad_s": robot.joint_velocity_max_rad_s.tolist(),
+                "limits": {**self.sim.limiter.info(), "missed_command_periods_max": self.missed.periods_max},
                 "gripper_width_max_m": robot.gripper_width_max_m,
                 "cameras": [{"name": cam.name, "height_px": cam.height_px, "width_px": cam.width_px, "channels": 3}],
                 "control_hz": self.sim_config.control_hz, "command_timeout_s": self.config.command_timeout_s,
@@ -110,7 +114,8 @@ class Bridge:
 
     def stats(self, parameters: dict[str, str]) -> dict[str, Any]:
         stats = {**self.gate.stats(), "ticks": self.ticks, "overruns": self.overruns, "dropped": self.drops.as_dict(),
-                 "task": self.scene[0], "difficulty": self.scene[1], "seed": self.scene[2]}
+                 "task": self.scene[0], "difficulty": self.scene[1], "seed": self.scene[2],
+                 "limits": {**self.sim.limiter.stats(), "missed_command_holds": self.missed.holds}}
         if self.can is not None:
             stats["can"] = self.can.stats()
         if "arrivals" in parameters:
@@ -135,8 +140,12 @@ class Bridge:
     # -- the loop ------------------------------------------------------------------------------------------------------
     def tick(self) -> None:
         self.zenoh.answer_queries(self._query)
-        targets, gripper, flags = self.gate.decide(time.monotonic_ns(), self.sim.joint_pos_rad())
-        self.sim.apply(targets, gripper)
+        measured = self.sim.joint_pos_rad()
+        targets, gripper, flags = self.gate.decide(time.monotonic_ns(), measured)
+        hold = self.missed.check(self.gate.newest_arrival_ns(), self.sim.limiter.moving, measured)
+        if hold is not None:
+            targets, flags = hold, flags | StateFlag.HOLDING
+        self.sim.apply(targets, gripper, hold=bool(flags & StateFlag.HOLDING))
         obs = self.sim.observe()
         flags |= StateFlag.SIMULATED | (StateFlag.SUCCESS if self.sim.success() else 0)
         self.ticks += 1

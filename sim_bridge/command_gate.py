@@ -122,6 +122,11 @@ class CommandGate:
             flags = (StateFlag.HOLDING if self._holding else 0) | (StateFlag.ESTOPPED if self.estopped else 0)
             return targets, self._gripper, int(flags)
 
+    def newest_arrival_ns(self) -> int | None:
+        """When the command the arm follows arrived [ns, monotonic]; None while there is none to follow."""
+        with self._lock:
+            return None if self._newest is None else self._newest.arrival_ns
+
     def stats(self) -> dict:
         """Counts for ctl/stats and the log."""
         with self._lock:

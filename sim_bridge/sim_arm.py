@@ -10,6 +10,7 @@ import numpy as np
 from hypergoal.config import SimConfig, load_sim_config
 from hypergoal.robot import RobotDescription, load_robot
 from hypergoal.sim_bridge import constants as C
+from hypergoal.sim_bridge.arm_limits import MotionLimiter
 from hypergoal.sim_bridge.scene import build_model
 from hypergoal.sim_bridge.tasks import Scene, Task, check_difficulty, get_task
 
@@ -49,7 +50,8 @@ class SimArm:
     """A position-controlled 7-DoF arm with a parallel gripper on a tabletop with one of the tasks.
 
     ``reset(task, difficulty, seed)`` builds (once per task) and randomises the scene; ``apply`` sets joint targets
-    and advances one control period; ``observe`` renders the front camera.
+    (through ``limiter``, the arm's own joint range and rate limits) and advances one control period; ``observe``
+    renders the front camera.
     """
 
     def __init__(self, *, sim_config: SimConfig | None = None, robot: RobotDescription | None = None,
@@ -57,6 +59,7 @@ class SimArm:
         self.cfg = sim_config or load_sim_config()
         self.robot = robot or load_robot("panda")
         self.perturbation = camera_perturbation or CameraPerturbation()
+        self.limiter = MotionLimiter(self.robot, self.cfg.substeps * self.cfg.sim_dt_s)
         # per task: model, data, renderer and the camera poses (cam_pos, cam_quat) as compiled, before any jitter
         self._models: dict[str, tuple[mujoco.MjModel, mujoco.MjData, mujoco.Renderer,
                                       tuple[np.ndarray, np.ndarray]]] = {}
@@ -93,7 +96,8 @@ class SimArm:
         self.data.qpos[self._finger_qadr] = C.FINGER_TRAVEL_M
         self.task.apply(self.model, self.data, self.scene)
         self._set_camera(seed)
-        self._set_ctrl(np.asarray(self.robot.home_rad), 1.0)
+        self.limiter.reset(self.robot.home_rad)
+        self._set_ctrl(self.limiter.applied_rad, 1.0)
         mujoco.mj_forward(self.model, self.data)
         for _ in range(int(round(RESET_SETTLE_S / self.cfg.sim_dt_s))):
             mujoco.mj_step(self.model, self.data)
@@ -121,11 +125,14 @@ class SimArm:
         self.data.ctrl[self._arm_act] = joint_targets_rad
         self.data.ctrl[self._finger_act] = gripper * C.FINGER_TRAVEL_M
 
-    def apply(self, joint_targets_rad: np.ndarray, gripper: float) -> tuple[np.ndarray, float]:
+    def apply(self, joint_targets_rad: np.ndarray, gripper: float, *, hold: bool = False) -> tuple[np.ndarray, float]:
         """Command joint targets (7,) [rad] and gripper opening [0, 1], then advance one control period.
 
-        Targets are clipped to the actuator ranges and the opening to [0, 1]; a command with any non-finite value
-        is ignored (the arm holds its previous targets). Returns the (joint targets (7,) [rad], gripper opening)
+        The targets pass :attr:`limiter` (clipped into the robot description's joint range, rate-limited in
+        velocity, acceleration and jerk, counted); the opening is clipped to [0, 1]. A command with any non-finite
+        value is counted and replaced by a stop (the previous targets and opening). ``hold``: the arm's own stop
+        (watchdog, disable, e-stop): the targets (the measured positions) apply at once, clipped into the range,
+        and the rate limits start again from rest there. Returns the (joint targets (7,) [rad], gripper opening)
         actually applied.
         """
         self._require_reset()
@@ -133,12 +140,19 @@ class SimArm:
         if targets.shape != self._arm_act.shape:
             raise ValueError(f"joint_targets_rad must have shape {self._arm_act.shape}, got {targets.shape}; "
                              f"pass one target per arm joint.")
-        if np.all(np.isfinite(targets)) and np.isfinite(gripper):
-            lo, hi = self.model.actuator_ctrlrange[self._arm_act].T
-            self._set_ctrl(np.clip(targets, lo, hi), float(np.clip(gripper, 0.0, 1.0)))
+        if hold and np.all(np.isfinite(targets)) and np.isfinite(gripper):
+            self.limiter.reset(targets)
+            self._set_ctrl(self.limiter.applied_rad, float(np.clip(gripper, 0.0, 1.0)))
+        elif np.all(np.isfinite(targets)) and np.isfinite(gripper):
+            self._set_ctrl(self.limiter.limit(targets), float(np.clip(gripper, 0.0, 1.0)))
+        else:
+            self._set_ctrl(self.limiter.limit(np.full(targets.shape, np.nan)), self._gripper_ctrl())
         for _ in range(self.cfg.substeps):
             mujoco.mj_step(self.model, self.data)
-        return self.data.ctrl[self._arm_act].copy(), float(self.data.ctrl[self._finger_act[0]] / C.FINGER_TRAVEL_M)
+        return self.data.ctrl[self._arm_act].copy(), self._gripper_ctrl()
+
+    def _gripper_ctrl(self) -> float:
+        return float(self.data.ctrl[self._finger_act[0]] / C.FINGER_TRAVEL_M)
 
     def joint_pos_rad(self) -> np.ndarray:
         """Measured arm joint positions, shape (7,) [rad]."""

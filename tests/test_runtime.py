@@ -114,10 +114,12 @@ def test_safety_filter_limits_the_step_per_tick_and_the_joint_range():
     np.testing.assert_allclose(out - here, ROBOT.joint_velocity_max_rad_s / 20.0)
     assert g == 0.5 and f.counts["max_step"] == 1
     near_top = np.asarray(ROBOT.joint_upper_rad) - 0.01
+    f = _filter()  # each scenario from a fresh filter: it also bounds the step against its last command
     f.filter(near_top + 0.05, 0.5, near_top, 0.5, out)
     np.testing.assert_allclose(out, np.asarray(ROBOT.joint_upper_rad) - 0.02)
     assert f.counts["joint_limit"] == 1
     small = here + 0.01
+    f = _filter()
     assert f.filter(small, 0.3, here, 0.5, out) == 0.3
     np.testing.assert_allclose(out, small)
 
