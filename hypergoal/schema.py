@@ -67,10 +67,15 @@ def _hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls, vars(module) if module else None)
 
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
 def _join(path: str, key: Any) -> str:
+    """``path.key``; a key that is not a plain name is quoted, so a file's own text never breaks the sentence."""
     if key == "":
         return path
-    return f"{path}.{key}" if path else str(key)
+    key = str(key) if isinstance(key, int) or _PLAIN_KEY.fullmatch(str(key)) else _short(key)
+    return f"{path}.{key}" if path else key
 
 
 def _check_free(value: Any, path: str, depth: int = 0, budget: list[int] | None = None) -> Any:
