@@ -228,7 +228,7 @@ class RobotSpec:
                 raise Invalid(key, f"must hold one value per joint ({n}), got {len(getattr(self, key))}")
         for name, lo, hi in zip(self.joint_names, self.joint_lower_rad, self.joint_upper_rad):
             if not lo < hi:
-                raise Invalid("joint_lower_rad", f"must be below joint_upper_rad for {name}, got {lo} >= {hi}")
+                raise Invalid("joint_lower_rad", f"must be below joint_upper_rad for {name!r}, got {lo} >= {hi}")
         lo, hi = self.gripper_range
         if not 0 <= lo < hi <= 1:
             raise Invalid("gripper_range", f"must be (low, high) with 0 <= low < high <= 1, got {[lo, hi]}")
@@ -371,7 +371,7 @@ def check_arm_fits(doc: ManifestDoc, joint_names, lower_rad, upper_rad, where: s
     for name, lo, hi, arm_lo, arm_hi in zip(names, doc.robot.joint_lower_rad, doc.robot.joint_upper_rad,
                                             lower_rad, upper_rad):
         if abs(lo - arm_lo) > JOINT_LIMIT_TOLERANCE_RAD or abs(hi - arm_hi) > JOINT_LIMIT_TOLERANCE_RAD:
-            raise BundleError(f"the bundle's {name} range [{lo:.4f}, {hi:.4f}] rad is not the one {where} gives "
+            raise BundleError(f"the bundle's {name!r} range [{lo:.4f}, {hi:.4f}] rad is not the one {where} gives "
                               f"([{float(arm_lo):.4f}, {float(arm_hi):.4f}] rad); export the bundle for this arm's "
                               f"robot description (hypergoal-export --robot NAME).")
 

@@ -152,7 +152,7 @@ def _attacks():
         (lambda m: m["action"].update(std=[0.0] * 8), "action.std.0 must be positive"),
         (lambda m: m["proprio"].update(mean=[float("inf")] * 8), "proprio.mean.0 must be a finite number"),
         (lambda m: m["control"].update(rate_hz=0), "control.rate_hz must be positive"),
-        (lambda m: m["robot"].update(joint_lower_rad=[5.0] * 7), "must be below joint_upper_rad for joint1"),
+        (lambda m: m["robot"].update(joint_lower_rad=[5.0] * 7), "must be below joint_upper_rad for 'joint1'"),
         (lambda m: m.update(surprise=1), "surprise is not a known key"),
     ]
 
@@ -230,7 +230,7 @@ def test_connect_checks_the_bundle_against_a_real_bridges_ctl_info(rig, tmp_path
     bridge = BridgeProcess(narrow, "zenoh").start()
     try:
         _refused(_run("--goal", rig["goal"], "--bundle", rig["unsigned"], "--robot", config),
-                 "the bundle's joint1 range [-2.8973, 2.8973] rad is not the one the arm's ctl/info gives "
+                 "the bundle's 'joint1' range [-2.8973, 2.8973] rad is not the one the arm's ctl/info gives "
                  "([-2.8973, 2.5000] rad)")
     finally:
         bridge.stop()

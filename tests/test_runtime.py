@@ -378,7 +378,7 @@ def test_bundle_of_another_format_version_or_another_arm(tiny, goal_png, tmp_pat
                 "'joint3', 'joint4', 'joint5', 'joint6', 'wrist'] but the panda arm's robot description has")
     edit_manifest(copy, lambda m: m["robot"]["joint_names"].__setitem__(6, "joint7"))
     edit_manifest(copy, lambda m: m["robot"]["joint_upper_rad"].__setitem__(3, -0.5))
-    _assert_bad(_run("--goal", goal_png, "--bundle", copy), "the bundle's joint4 range [-3.0718, -0.5000] rad is "
+    _assert_bad(_run("--goal", goal_png, "--bundle", copy), "the bundle's 'joint4' range [-3.0718, -0.5000] rad is "
                 "not the one the panda arm's robot description gives ([-3.0718, -0.0698] rad)")
 
 
