@@ -7,6 +7,7 @@ endpoints, the robot id and every timeout.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -20,24 +21,48 @@ from hypergoal.schema import Invalid, parse, spec
 from hypergoal.wire import check_robot_id
 
 _ENDPOINT = re.compile(r"(tcp|udp|quic|tls)/[^/\s]+:\d{1,5}")
+_IDENTITY = r"[a-z][a-z0-9_-]{0,31}"
 CAMERA_SOURCES = ("zenoh", "opencv")
 _SHIPPED = "config/robots/zenoh.yaml or can.yaml"
 
 
 @dataclass(frozen=True)
-class ZenohLink:
-    """Where the arm side listens (``tcp/127.0.0.1:7447``); clients connect there and retry every
-    ``retry_init_ms``, backing off to ``retry_max_ms`` [ms], while it is absent."""
+class ZenohTls:
+    """The link's mutual TLS (docs/security.md): the certificates in ``keys`` (made by ``hypergoal-keys init``;
+    None: ``$HYPERGOAL_KEYS``, else ``~/.config/hypergoal/keys``), ``<name>.pem`` and ``<name>.key`` per identity.
+    The arm side presents ``arm``; clients present ``host`` unless told otherwise. Only ``host`` may command the
+    arm and reset it; any peer with a certificate from the CA may e-stop it and read it."""
 
-    endpoint: str = spec("where the arm side listens, e.g. tcp/127.0.0.1:7447")
+    keys: str | None = spec("folder of ca.pem and the identities' .pem/.key (default: $HYPERGOAL_KEYS, else "
+                            "~/.config/hypergoal/keys; relative to this file)", default=None)
+    arm: str = spec("the arm's identity: its certificate's common name and file names", default="arm",
+                    pattern=_IDENTITY)
+    host: str = spec("the identity that may command and reset the arm", default="host", pattern=_IDENTITY)
+
+
+@dataclass(frozen=True)
+class ZenohLink:
+    """Where the arm side listens (``tls/127.0.0.1:7447``); clients connect there and retry every
+    ``retry_init_ms``, backing off to ``retry_max_ms`` [ms], while it is absent. ``tls``: the mutual TLS of a
+    ``tls/`` endpoint (None: plain TCP, which only ``--insecure`` accepts from a config file)."""
+
+    endpoint: str = spec("where the arm side listens, e.g. tls/127.0.0.1:7447")
     retry_init_ms: int = spec("a client retries an absent arm this often [ms]", gt=0, le=60_000)
     retry_max_ms: int = spec("... backing off to this [ms]", gt=0, le=600_000)
+    tls: ZenohTls | None = spec("mutual TLS of a tls/ endpoint: certificates and identities", default=None)
 
     def check(self) -> None:
         if not _ENDPOINT.fullmatch(self.endpoint):
-            raise Invalid("endpoint", f"{self.endpoint!r} must look like tcp/127.0.0.1:7447")
+            raise Invalid("endpoint", f"{self.endpoint!r} must look like tls/127.0.0.1:7447")
         if self.retry_max_ms < self.retry_init_ms:
             raise Invalid("retry_max_ms", "must be at least retry_init_ms")
+        if self.endpoint.startswith("tls/") and self.tls is None:
+            raise Invalid("tls", "is needed for a tls/ endpoint (keys, arm, host; see config/robots/zenoh.yaml)")
+
+    @property
+    def secure(self) -> bool:
+        """Whether the link is mutual TLS with access control."""
+        return self.tls is not None and self.endpoint.startswith("tls/")
 
 
 @dataclass(frozen=True)
@@ -133,9 +158,26 @@ def _camera(camera: CameraSettings | None, path: Path) -> CameraSettings | None:
     return replace(camera, name=name, device=0 if camera.device is None else camera.device)
 
 
-def load_arm_config(name_or_path: str | Path, *, robot_id: str | None = None) -> ArmConfig:
+def _zenoh_link(link: ZenohLink | None, path: Path, insecure: bool) -> ZenohLink | None:
+    """The link as the file gives it, ``keys`` resolved against the file's folder; with ``insecure``, plain TCP on
+    the same address (no certificates, no access control); without, a plain endpoint is refused."""
+    if link is None:
+        return None
+    if insecure:
+        return replace(link, endpoint="tcp/" + link.endpoint.split("/", 1)[1], tls=None)
+    if not link.secure:
+        raise ConfigError(f"arm config {path}: zenoh.endpoint {link.endpoint} is unauthenticated, so anyone who "
+                          f"reaches it could command the arm; use a tls/ endpoint with zenoh.tls (see the shipped "
+                          f"config/robots/zenoh.yaml and docs/security.md) or pass --insecure.")
+    if link.tls.keys is None:
+        return link
+    keys = Path(os.path.expandvars(link.tls.keys)).expanduser()
+    return replace(link, tls=replace(link.tls, keys=str(keys if keys.is_absolute() else path.parent / keys)))
+
+
+def load_arm_config(name_or_path: str | Path, *, robot_id: str | None = None, insecure: bool = False) -> ArmConfig:
     """Load an arm config by name (``config/robots/<name>.yaml``) or from a YAML path; ``robot_id`` overrides the
-    file's."""
+    file's. ``insecure`` (the commands' ``--insecure``): the Zenoh link as plain TCP, with no authentication."""
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
         path = config_path(f"robots/{name_or_path}.yaml")
@@ -155,7 +197,7 @@ def load_arm_config(name_or_path: str | Path, *, robot_id: str | None = None) ->
         robot_id=check_robot_id(robot_id or doc.robot_id or path.stem),
         ready_timeout_s=doc.ready_timeout_s, command_timeout_s=doc.command_timeout_s,
         query_timeout_s=doc.query_timeout_s, heartbeat_period_s=doc.heartbeat_period_s,
-        zenoh=doc.zenoh, can=doc.can, camera=_camera(doc.camera, path), raw=raw,
+        zenoh=_zenoh_link(doc.zenoh, path, insecure), can=doc.can, camera=_camera(doc.camera, path), raw=raw,
     )
 
 

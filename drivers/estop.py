@@ -1,6 +1,9 @@
 """hypergoal-estop: e-stop an arm from any process, and wait until the arm confirms it.
 
-    hypergoal-estop [--robot zenoh|can|YAML] [--timeout S]
+    hypergoal-estop [--robot zenoh|can|YAML] [--timeout S] [--identity NAME] [--insecure]
+
+Over Zenoh it presents the host's certificate, or ``--identity``'s (any certificate from the arm's CA may e-stop;
+``hypergoal-keys issue NAME`` makes one).
 
 The exit codes are listed by --help.
 """
@@ -10,15 +13,22 @@ from __future__ import annotations
 from hypergoal.cli_util import (EXIT_ERROR, EXIT_OK, EXIT_SAFETY_STOP, EXIT_USAGE, make_parser, parse_args,
                                  print_summary, run_cli)
 from hypergoal.drivers.arm import ArmFault
+from hypergoal.drivers.arm_config import load_arm_config
 from hypergoal.drivers.registry import open_arm
 from hypergoal.drivers.remote import RemoteArm
 from hypergoal.errors import ConfigError, HypergoalError
 
 
-def send_estop(robot: str, timeout_s: float | None = None) -> str:
-    """E-stop the arm of config ``robot`` (a name or YAML path); ArmFault unless it confirms within ``timeout_s``
-    (default: the config's ``ready_timeout_s``). Returns the arm's robot id."""
-    arm = open_arm(robot)
+def send_estop(robot: str, timeout_s: float | None = None, *, identity: str | None = None,
+               insecure: bool = False) -> str:
+    """E-stop the arm of config ``robot`` (a name or YAML path) as ``identity`` (Zenoh; default the host's);
+    ArmFault unless it confirms within ``timeout_s`` (default: the config's ``ready_timeout_s``). Returns the arm's
+    robot id."""
+    arm = open_arm(load_arm_config(robot, insecure=insecure))
+    if identity is not None:
+        if not hasattr(arm, "identity"):
+            raise ConfigError(f"--identity is for an arm reached over Zenoh; {robot!r} is a {arm.config.driver} arm.")
+        arm.identity = identity
     if not isinstance(arm, RemoteArm):
         raise ConfigError(f"arm {robot!r} runs inside another process's runtime; stop that process instead.")
     timeout_s = timeout_s or arm.config.ready_timeout_s
@@ -46,8 +56,11 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--robot", default="zenoh", help="arm config name or YAML path (default zenoh)")
     p.add_argument("--timeout", type=float, default=None,
                    help="seconds to wait for the arm (default: the config's ready_timeout_s)")
+    p.add_argument("--identity", default=None, metavar="NAME",
+                   help="Zenoh: present NAME.pem from the keys folder instead of the host's certificate")
+    p.add_argument("--insecure", action="store_true", help="plain TCP instead of the config's mutual TLS")
     args = parse_args(p, argv)
-    robot_id = send_estop(args.robot, args.timeout)
+    robot_id = send_estop(args.robot, args.timeout, identity=args.identity, insecure=args.insecure)
     print_summary([f"arm {robot_id} is e-stopped; reset it (ctl/reset) before moving it again."],
                   {"robot_id": robot_id, "estopped": True}, args.json)
     return EXIT_OK

@@ -3,7 +3,9 @@
 Subscribes ``state/joints``, ``camera/<name>/image`` and ``cmd/estop``; publishes ``cmd/joints`` and ``cmd/estop``;
 watches the arm's liveliness token. ``wait_ready`` returns only when the token is up, both publishers match the
 arm's subscribers (Zenoh drops what is published before a route exists, so a command sent after that is not lost),
-a state and a frame have arrived, and ``ctl/info`` names the joints of this arm's robot description.
+a state and a frame have arrived, ``ctl/info`` names the joints of this arm's robot description, and the arm
+granted this session the command lease (``ctl/lease``: one commander at a time; docs/security.md). Over a ``tls/``
+link the session presents the host's certificate (or ``identity``'s) and accepts only an arm presenting the arm's.
 
 With :func:`republish_ros2` (``hypergoal-run --ros2``) it also publishes the arm's joint state and camera frames on
 the ROS 2 topics of ``docs/ros2.md``, for an arm whose own node does not (its ``ctl/info`` has no ``ros2``), on a
@@ -23,7 +25,7 @@ from hypergoal.drivers.arm import ArmError, SentCommand
 from hypergoal.drivers.arm_config import ArmConfig, require
 from hypergoal.drivers.remote import RemoteArm
 from hypergoal.drivers.zenoh_ros2 import ArmStatePublisher, Ros2Node, open_ros2_session
-from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query, source_id
+from hypergoal.drivers.zenoh_session import ZenohCamera, keys_folder, open_session, query, source_id
 from hypergoal.errors import UsageError
 from hypergoal.ros2 import Ros2Topics
 from hypergoal.wire import (
@@ -31,6 +33,8 @@ from hypergoal.wire import (
 )
 
 ROS2_NODE_NAME = "hypergoal_run"
+#: while the arm has not yet seen this session's liveliness token, ctl/lease is asked again this often [s]
+LEASE_RETRY_S = 0.02
 
 
 class ZenohArm(RemoteArm):
@@ -41,6 +45,9 @@ class ZenohArm(RemoteArm):
         require(config, "zenoh")
         self.keys = ZenohKeys(config.robot_id)
         self.source = source_id()
+        self.identity: str | None = None  # the certificate presented over TLS (None: the config's host)
+        self.take_lease = True  # wait_ready takes the command lease (False: an observer that never commands)
+        self.lease: dict[str, Any] | None = None  # the arm's ctl/lease reply once granted
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._cmd_pub: zenoh.Publisher | None = None
@@ -56,7 +63,7 @@ class ZenohArm(RemoteArm):
     def connect(self) -> None:
         if self._session is not None:
             return
-        self._session = session = open_session(self.config.zenoh)
+        self._session = session = open_session(self.config.zenoh, identity=self.identity)
         # remote destinations only: this session's own cmd/estop subscriber must not count as a route to the arm
         realtime = {"congestion_control": zenoh.CongestionControl.BLOCK, "priority": zenoh.Priority.REAL_TIME,
                     "express": True, "allowed_destination": zenoh.Locality.REMOTE}
@@ -114,10 +121,15 @@ class ZenohArm(RemoteArm):
                 f"a route for {self.keys.cmd_estop}": lambda: self._estop_pub.matching_status.matching}
 
     def _hint(self) -> str:
-        return (f"start it (hypergoal-bridge --transport zenoh) or check zenoh.endpoint "
-                f"{self.config.zenoh.endpoint} in {self.config.path}")
+        link = self.config.zenoh
+        trust = "" if link.tls is None else (f", and that whatever listens there presents the arm's certificate "
+                                             f"{link.tls.arm}.pem from the CA in {keys_folder(link)}")
+        return (f"start it (hypergoal-bridge --transport zenoh) or check zenoh.endpoint {link.endpoint} in "
+                f"{self.config.path}{trust}")
 
     def wait_ready(self, timeout_s: float | None = None) -> None:
+        timeout_s = self.config.ready_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout_s
         super().wait_ready(timeout_s)
         self.info = self.control("info")
         names = tuple(self.info.get("joint_names", ()))
@@ -125,12 +137,24 @@ class ZenohArm(RemoteArm):
             raise ArmError(f"arm {self.config.robot_id!r} reports the joints {list(names)}, but the robot description "
                            f"{self.robot.name} has {list(self.robot.joint_names)}; point the arm config's description "
                            f"at the right robot.")
+        if self.take_lease:
+            self._take_lease(deadline)
         if self.ros2_topics is not None and self._ros2_node is None and not self.info.get("ros2"):
             self._ros2_session = open_ros2_session()
             self._ros2_node = Ros2Node(self._ros2_session, self.ros2_topics, ROS2_NODE_NAME)
             self._ros2_state = ArmStatePublisher(self._ros2_node, self.robot)
             self._declared.append(self._session.declare_subscriber(self.keys.camera_image(self.config.camera.name),
                                                                    self._on_camera_for_ros2))
+
+    def _take_lease(self, deadline: float) -> None:
+        """Ask ``ctl/lease`` until granted; ArmError (the arm's sentence) while another host holds it."""
+        session = str(self._session.zid())
+        while not (reply := self.control("lease", {"session": session})).get("granted"):
+            if time.monotonic() >= deadline:
+                raise ArmError(f"arm {self.config.robot_id!r} did not see this host's liveliness token "
+                               f"{self.keys.alive_client(session)} in time for the command lease; check the link.")
+            time.sleep(LEASE_RETRY_S)
+        self.lease = reply
 
     @property
     def ros2_republishing(self) -> bool:
@@ -159,7 +183,8 @@ class ZenohArm(RemoteArm):
         """Query ``ctl/<name>`` (info, reset, success, stats) and return the arm's JSON reply."""
         if self._session is None:
             raise ArmError("ZenohArm.connect() must be called before querying the arm.")
-        return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops)
+        return query(self._session, self.keys.ctl(name), message, self.config.query_timeout_s, self.drops,
+                     source=self.source)
 
     def close(self) -> None:
         if self._session is None:
@@ -175,7 +200,7 @@ class ZenohArm(RemoteArm):
             self._ros2_session.close()
             self._ros2_node = self._ros2_session = None
         self._session.close()
-        self._session = self._cmd_pub = self._estop_pub = None
+        self._session = self._cmd_pub = self._estop_pub = self.lease = None
         self._arm_alive = False
 
 

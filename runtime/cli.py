@@ -1,7 +1,8 @@
 """hypergoal-run: drive the arm toward the arrangement a goal image shows.
 
     hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal|hyperzero|gcbc]
-                  [--max-steps N] [--rate-hz HZ] [--record DIR] [--rerun FILE.rrd] [--json] [--log-level LEVEL]
+                  [--max-steps N] [--rate-hz HZ] [--record DIR] [--rerun FILE.rrd] [--insecure] [--json]
+                  [--log-level LEVEL]
 
 With no --robot it runs on the embedded MuJoCo arm, on the scene named by goal.json (written next to the goal image
 by `hypergoal-sim goal`). The exit codes are listed by --help (hypergoal.cli_util.EXIT_CODES).
@@ -67,9 +68,10 @@ def build_arm(args, scene: dict | None) -> Arm:
         from hypergoal.sim_bridge.sim_driver import InProcessSimArm  # only here: the robot side has no MuJoCo
 
         return InProcessSimArm(task, difficulty, int(seed), control_hz=args.rate_hz, realtime=not args.fast)
+    from hypergoal.drivers.arm_config import load_arm_config
     from hypergoal.drivers.registry import open_arm
 
-    return open_arm(args.robot, robot_id=args.robot_id)
+    return open_arm(load_arm_config(args.robot, robot_id=args.robot_id, insecure=args.insecure))
 
 
 def parser():
@@ -96,6 +98,9 @@ def parser():
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
                    help="--robot zenoh: also publish the arm's joint state and camera as ROS 2 topics under NAMESPACE "
                         "(default /<robot id>) unless the arm does itself; docs/ros2.md")
+    p.add_argument("--insecure", action="store_true",
+                   help="--robot zenoh|can: plain TCP instead of the config's mutual TLS; the arm is not "
+                        "authenticated (docs/security.md)")
     p.add_argument("--rt-priority", type=int, default=None,
                    help="run the control loop under SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE)")
     p.add_argument("--task", help="simulated arm only: the task of the scene when there is no goal.json")

@@ -1,14 +1,16 @@
 """hypergoal-bridge: the simulated arm as a separate process, speaking docs/protocol.md like a real arm.
 
     hypergoal-bridge --transport zenoh|can [--robot-id ID] [--task T --difficulty D --seed S] [--config YAML]
-                     [--ros2 [NAMESPACE]]
+                     [--ros2 [NAMESPACE]] [--insecure]
 
 Each control tick (``control_hz`` of config/sim.yaml, in real time) it applies the newest command — or holds
 position (command watchdog, disabled, e-stopped) — advances the simulator one control period, and publishes the
 joint state and the camera frame. Joints travel over Zenoh or over CAN (a socketcand endpoint on loopback); the
 camera, ``ctl/*`` and liveliness always over Zenoh. The endpoints, robot id and timeouts come from the arm config
 (``config/robots/<transport>.yaml``), the same file the runtime reads. With ``--ros2`` the arm is also a ROS 2 node
-(docs/ros2.md): joint state and camera on ROS 2 topics, joint commands from them through the same checks. Exit
+(docs/ros2.md): joint state and camera on ROS 2 topics, joint commands from them through the same checks. The Zenoh
+link is mutual TLS with access control (docs/security.md; ``hypergoal-keys init`` makes the certificates), plain TCP
+only with ``--insecure``, which warns at every start. Exit
 codes: 0 stopped by SIGINT/SIGTERM, 1 bad setup, 4 the simulator faulted.
 """
 
@@ -118,6 +120,7 @@ class Bridge:
                  "limits": {**self.sim.limiter.stats(), "missed_command_holds": self.missed.holds}}
         if self.can is not None:
             stats["can"] = self.can.stats()
+        stats["lease"] = self.zenoh.lease.stats()
         if "arrivals" in parameters:
             stats["arrivals"] = list(self.gate.arrivals)
         return stats
@@ -167,6 +170,8 @@ class Bridge:
                     from err
             while self.gate.events:
                 log.info(self.gate.events.popleft())
+            while self.zenoh.lease.events:
+                log.info(self.zenoh.lease.events.popleft())
             status = self._status()
             if status != last_status and time.monotonic() - status_at >= STATUS_PERIOD_S:
                 log.info(status)
@@ -209,12 +214,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
                    help="also be a ROS 2 node over Zenoh (rmw_zenoh, zenoh-bridge-ros2dds) under NAMESPACE (default "
                         "/<robot id>) on ROS_DOMAIN_ID; docs/ros2.md")
+    p.add_argument("--insecure", action="store_true",
+                   help="plain TCP instead of the config's mutual TLS: anyone who reaches the endpoint can command "
+                        "the arm (docs/security.md)")
     return p
 
 
 def _main(argv: list[str] | None) -> int:
     args = parse_args(parser(), argv)
-    config = load_arm_config(args.config or args.transport, robot_id=args.robot_id)
+    config = load_arm_config(args.config or args.transport, robot_id=args.robot_id, insecure=args.insecure)
     if config.driver != args.transport:
         raise ConfigError(f"{config.path} is a {config.driver} arm config; pass one for --transport {args.transport}.")
     stop = threading.Event()

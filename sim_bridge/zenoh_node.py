@@ -5,6 +5,10 @@ joint commands in).
 Every command, native or ROS 2, enters the command gate through :meth:`ZenohNode._submit`, which drops (and counts)
 any with the wrong number of joints or a non-finite value; the simulator clips what it applies to its joint ranges.
 
+Native and ROS 2 commands pass the command lease first (:class:`~hypergoal.sim_bridge.command_lease.CommandLease`:
+one commander at a time, granted by ``ctl/lease`` and ended when its holder's liveliness token goes away); while a
+host holds it, only that host may ``ctl/reset``.
+
 Queries are queued by Zenoh and answered by the control loop between ticks (:meth:`ZenohNode.answer_queries`), so
 the simulator is only ever touched by one thread. The liveliness token is declared last: a client that sees it
 finds every subscriber and queryable in place.
@@ -28,12 +32,13 @@ from hypergoal.drivers.zenoh_session import open_session, source_id
 from hypergoal.errors import HypergoalError
 from hypergoal.robot import RobotDescription
 from hypergoal.sim_bridge.command_gate import Command, CommandGate
+from hypergoal.sim_bridge.command_lease import CommandLease, LeaseRefused
 from hypergoal.wire import (
     DropCounter, Kind, WireError, ZenohKeys, decode_control, decode_estop, decode_joints, encode_control,
     encode_image, encode_joints,
 )
 
-CONTROL_QUERIES = ("info", "reset", "success", "stats")
+CONTROL_QUERIES = ("info", "reset", "success", "stats", "lease")
 ROS2_NODE_NAME = "hypergoal_arm"
 QueryHandler = Callable[[str, dict[str, Any], dict[str, str]], dict[str, Any]]
 
@@ -47,6 +52,7 @@ class ZenohNode:
         self.keys, self.robot, self.n_joints, self.gate, self.drops = keys, robot, robot.n_joints, gate, drops
         self._log = log
         self.source = source_id()
+        self.lease = CommandLease(keys.robot_id, gate.command_timeout_ns / 1e9)
         self._session = session = open_session(link, listen=True)
         data = {"congestion_control": zenoh.CongestionControl.DROP}
         self._camera_pub = session.declare_publisher(keys.camera_image(camera), priority=zenoh.Priority.DATA, **data)
@@ -105,7 +111,7 @@ class ZenohNode:
             self.drops.count("length")
         elif not (np.all(np.isfinite(joints_rad)) and np.isfinite(gripper)):
             self.drops.count("non_finite")
-        else:
+        elif self.lease.admits(source, arrival_ns):
             self.gate.submit(Command(joints_rad, gripper, source, seq, arrival_ns))
 
     def _on_estop(self, sample: zenoh.Sample) -> None:
@@ -118,6 +124,7 @@ class ZenohNode:
 
     def _on_client(self, sample: zenoh.Sample) -> None:
         client = str(sample.key_expr).rsplit("/", 1)[-1]
+        self.lease.client_alive(client, sample.kind == zenoh.SampleKind.PUT)
         self._log(f"client {client} {'is up' if sample.kind == zenoh.SampleKind.PUT else 'went away'}")
 
     # -- the control loop ----------------------------------------------------------------------------------------------
@@ -142,9 +149,16 @@ class ZenohNode:
     def _answer(self, name: str, query: zenoh.Query, handler: QueryHandler) -> None:
         stamp = {"source": self.source, "seq": 0, "stamp_ns": time.monotonic_ns()}
         try:
-            message = decode_control(query.payload.to_bytes())[1] if query.payload is not None else {}
-            parameters = {k: v for k, v in query.parameters}
-            query.reply(query.key_expr, encode_control(handler(name, message, parameters), **stamp))
+            header, message = decode_control(query.payload.to_bytes()) if query.payload is not None else (None, {})
+            source = f"zenoh:{header.source:08x}" if header is not None else "zenoh:none"
+            if name == "lease":
+                reply = self.lease.request(message.get("session"), source)
+            elif name == "reset" and not self.lease.admits_control(source):
+                raise LeaseRefused(f"ctl/reset is only for the host that holds the command lease of arm "
+                                   f"{self.keys.robot_id!r}; stop that host's hypergoal-run first.")
+            else:
+                reply = handler(name, message, {k: v for k, v in query.parameters})
+            query.reply(query.key_expr, encode_control(reply, **stamp))
         except WireError as err:
             self.drops.count(err.reason)
             query.reply_err(encode_control({"error": f"the query payload is malformed ({err})"}, **stamp))

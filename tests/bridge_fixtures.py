@@ -34,7 +34,7 @@ def write_arm_config(folder: Path, transport: str, robot_id: str, **changes) -> 
     raw = yaml.safe_load(config_path(f"robots/{transport}.yaml").read_text())
     raw["description"] = str(config_path("robots/panda.yaml"))
     raw["robot_id"] = robot_id
-    raw["zenoh"]["endpoint"] = f"tcp/127.0.0.1:{free_port()}"
+    raw["zenoh"]["endpoint"] = f"{raw['zenoh']['endpoint'].split('/')[0]}/127.0.0.1:{free_port()}"  # tls/ as shipped
     if transport == "can":
         raw["can"]["port"] = free_port()
     for key, value in changes.items():

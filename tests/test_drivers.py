@@ -61,7 +61,7 @@ def test_registry_builds_arms_by_name_and_plugs_in_the_callers_drivers():
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"zenoh": {"endpoint": "127.0.0.1:7447"}}, "must look like tcp/127.0.0.1:7447"),
+    ({"zenoh": {"endpoint": "127.0.0.1:7447"}}, "must look like tls/127.0.0.1:7447"),
     ({"description": "nosuchrobot"}, "no robot named .nosuchrobot."),
     ({"command_timeout_s": -1}, "must be positive"),
     ({"camera": {"source": "usb"}}, "sources are: zenoh, opencv"),

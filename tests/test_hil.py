@@ -85,6 +85,7 @@ class Runtime:
 def observe(config: Path, bridge: BridgeProcess):
     """The third client: an arm driver of the bridge's transport that only reads state and queries ctl/*."""
     arm = open_arm(config)
+    arm.take_lease = False  # it never commands: the runtime under test takes the command lease (docs/security.md)
     arm.connect()
     try:
         arm.wait_ready(WAIT_S)

@@ -445,7 +445,8 @@ def test_out_of_range_and_non_finite_ros2_commands_meet_the_same_checks_as_nativ
     arm.reset_scene("reach", "d0", 0)
     wait_for(lambda: arm.read_state().joint_pos_rad[6] == pytest.approx(0, abs=1e-3), "the reset arm at home")
     native_pub = peer.publisher(arm.keys.cmd_joints)  # straight onto the wire: the host's own checks left out
-    repeater = Repeater(native_pub, w.encode_joints(w.Kind.JOINT_COMMAND, beyond, 1.0, source=7, seq=1,
+    # under the command lease holder's source (docs/security.md): any other is refused before these checks
+    repeater = Repeater(native_pub, w.encode_joints(w.Kind.JOINT_COMMAND, beyond, 1.0, source=arm.source, seq=1,
                                                     stamp_ns=time.monotonic_ns()), None)
     try:
         via_native = settle(arm, "the arm at the clipped native target")

@@ -19,6 +19,9 @@ can:
   port: 29536
   max_connections: 8        # socketcand only: clients the bridge serves at once; more are refused and counted
 zenoh:
-  endpoint: tcp/127.0.0.1:7448
+  endpoint: tls/127.0.0.1:7448   # camera, ctl/* and liveliness; mutual TLS as in zenoh.yaml (docs/security.md)
+  tls:
+    arm: arm
+    host: host
   retry_init_ms: 100
   retry_max_ms: 500
