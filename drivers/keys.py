@@ -18,7 +18,8 @@ import os
 import re
 from pathlib import Path
 
-from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_USAGE, make_parser, parse_args, print_summary, run_cli
+from hypergoal.cli_util import (EXIT_ERROR, EXIT_OK, EXIT_USAGE, add_common_options, make_parser, parse_args,
+                                 print_summary, run_cli)
 from hypergoal.errors import ConfigError, UsageError
 
 #: the environment variable naming the keys folder
@@ -143,21 +144,32 @@ def init(folder: Path, *, force: bool = False) -> list[Path]:
     return [certificate_path(folder, CA_NAME), issue(folder, ARM_NAME, serve=True), issue(folder, HOST_NAME)]
 
 
-def _main(argv: list[str] | None) -> int:
+def parser():
     p = make_parser("hypergoal-keys", "Make the certificates of the Zenoh link's mutual TLS.",
                     codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE),
                     meanings={EXIT_OK: "the certificates were written",
                               EXIT_ERROR: "a CA is already there (init without --force) or none is (issue)"})
-    sub = p.add_subparsers(dest="action", required=True)
-    p_init = sub.add_parser("init", help="a new CA and the arm's and the host's certificates")
-    p_init.add_argument("dir", nargs="?", help=f"folder (default ${KEYS_ENV}, else ~/.config/hypergoal/keys)")
+    where = f"folder (default ${KEYS_ENV}, else ~/.config/hypergoal/keys, where the shipped arm configs look)"
+    actions = p.add_subparsers(dest="action", required=True, metavar="ACTION",
+                               help="init or issue (hypergoal-keys ACTION --help lists its options)")
+    p_init = actions.add_parser("init", help="a new CA and the arm's and the host's certificates", epilog=p.epilog,
+                                formatter_class=p.formatter_class)
+    p_init.add_argument("dir", nargs="?", help=where)
     p_init.add_argument("--force", action="store_true", help="replace a CA already there")
-    p_issue = sub.add_parser("issue", help="one more peer certificate from the CA (it may e-stop, not command)")
+    p_issue = actions.add_parser("issue", help="one more peer certificate from the CA (it may e-stop, not command)",
+                                 epilog=p.epilog, formatter_class=p.formatter_class)
     p_issue.add_argument("name", help="identity name: the certificate's common name and file names")
-    p_issue.add_argument("dir", nargs="?", help=f"folder (default ${KEYS_ENV}, else ~/.config/hypergoal/keys)")
+    p_issue.add_argument("dir", nargs="?", help=where)
+    for sub in (p_init, p_issue):
+        add_common_options(sub)
+    return p
+
+
+def _main(argv: list[str] | None) -> int:
+    p = parser()
     args = parse_args(p, argv)
     folder = Path(args.dir).expanduser() if args.dir else default_keys_dir()
-    written = init(folder, force=args.force) if args.action == "init" else [issue(folder, args.name)]
+    written = init(folder, force=getattr(args, "force", False)) if args.action == "init" else [issue(folder, args.name)]
     print_summary([f"wrote {path} and its key" for path in written],
                   {"folder": str(folder), "certificates": [str(p) for p in written]}, args.json)
     return EXIT_OK

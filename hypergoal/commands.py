@@ -101,9 +101,11 @@ train = Command("hypergoal-train", "hypergoal.training.cli:main", needs="train")
 export = Command("hypergoal-export", "hypergoal.export.cli:main", needs="train")
 run = Command("hypergoal-run", "hypergoal.runtime.cli:main")  # --robot sim needs [sim]
 estop = Command("hypergoal-estop", "hypergoal.drivers.estop:main")
+keys = Command("hypergoal-keys", "hypergoal.drivers.keys:main", needs="trust")  # cryptography makes the certificates
 evaluate = Command("hypergoal-eval", "hypergoal.evaluation.evaluate:main", needs="sim")
 grid = Command("hypergoal-grid", "hypergoal.evaluation.grid:main", needs="sim")
 dataset = Command("hypergoal-dataset", "hypergoal.formats.cli:main", needs="formats")
 
 #: every command, by its name on the command line
-COMMANDS = {c.name: c for c in (collect, sim, bridge, train, export, run, estop, evaluate, grid, dataset)}
+COMMANDS = {c.name: c for c in (collect, sim, bridge, train, export, run, estop, keys, evaluate, grid,
+                                 dataset)}
