@@ -112,16 +112,16 @@ def mutate_doc(rng: np.random.Generator, doc):
     for _ in range(int(rng.integers(1, 4))):
         paths = list(_paths(doc))
         if not paths:
-            return WEIRD_VALUES[int(rng.integers(len(WEIRD_VALUES)))]
+            return _weird(rng)
         path = paths[int(rng.integers(len(paths)))]
         parent, key = _walk(doc, path[:-1]), path[-1]
         op = rng.random()
         if op < 0.6:
-            parent[key] = WEIRD_VALUES[int(rng.integers(len(WEIRD_VALUES)))]
+            parent[key] = _weird(rng)
         elif op < 0.7 and isinstance(parent, dict):
             del parent[key]
         elif op < 0.8 and isinstance(parent, dict):
-            parent[f"unknown_{int(rng.integers(100))}"] = WEIRD_VALUES[int(rng.integers(len(WEIRD_VALUES)))]
+            parent[f"unknown_{int(rng.integers(100))}"] = _weird(rng)
         elif op < 0.9 and isinstance(parent[key], list):
             parent[key] = parent[key][: int(rng.integers(0, len(parent[key]) + 1))] * int(rng.integers(1, 3))
         elif isinstance(parent[key], (int, float)) and not isinstance(parent[key], bool):
@@ -129,6 +129,11 @@ def mutate_doc(rng: np.random.Generator, doc):
         else:
             parent[key] = str(parent[key])
     return doc
+
+
+def _weird(rng: np.random.Generator):
+    """A fresh copy of one of WEIRD_VALUES (never the shared object, which later edits would change)."""
+    return copy.deepcopy(WEIRD_VALUES[int(rng.integers(len(WEIRD_VALUES)))])
 
 
 def _paths(node, prefix=()):
