@@ -20,7 +20,8 @@ class RobotDescription:
     Arrays have shape (n_joints,) and are in radians (or rad/s, rad/s², rad/s³); the gripper is described by its
     maximal opening [m]. Gripper commands and readings are opening fractions in [0, 1] (1 = open).
     ``joint_acceleration_max_rad_s2`` / ``joint_jerk_max_rad_s3`` (None where the file gives none: not limited)
-    and ``missed_command_periods_max`` (None: no such stop) are what the arm side enforces (docs/protocol.md §3).
+    ``missed_command_periods_max`` (None: no such stop) and ``arm_target_margin_rad`` are what the arm side
+    enforces (docs/protocol.md §3).
     """
 
     name: str
@@ -33,6 +34,7 @@ class RobotDescription:
     joint_acceleration_max_rad_s2: np.ndarray | None = None
     joint_jerk_max_rad_s3: np.ndarray | None = None
     missed_command_periods_max: int | None = None
+    arm_target_margin_rad: float = 0.0
 
     @property
     def n_joints(self) -> int:
@@ -60,6 +62,8 @@ class RobotFile:
     missed_command_periods_max: int | None = spec(
         "the arm side holds after this many consecutive control periods without a command while it moves "
         "(omitted: only the command watchdog)", default=None, ge=1, le=1000)
+    arm_target_margin_rad: float = spec("the arm side clips targets this far inside the joint limits [rad]",
+                                        default=0.0, ge=0, le=0.1)
 
     def check(self) -> None:
         n = len(self.joint_names)
@@ -101,4 +105,5 @@ def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
         arr.setflags(write=False)
     return RobotDescription(name=doc.name or path.stem, joint_names=doc.joint_names,
                             gripper_width_max_m=doc.gripper_width_max_m,
-                            missed_command_periods_max=doc.missed_command_periods_max, **arrays)
+                            missed_command_periods_max=doc.missed_command_periods_max,
+                            arm_target_margin_rad=doc.arm_target_margin_rad, **arrays)

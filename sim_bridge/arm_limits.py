@@ -1,7 +1,9 @@
 """What the arm side enforces on every commanded motion, whatever the host sends (docs/protocol.md §3).
 
 :class:`MotionLimiter` is the simulated arm's last line of defence, as a real arm's controller is: each control
-period it clips the commanded joint targets into the robot description's joint range, then limits the sequence of
+period it clips the commanded joint targets into the robot description's joint range (less its
+``arm_target_margin_rad``, so that the simulated joints, which the others' motion can carry a little past their
+targets, never pass a limit), then limits the sequence of
 applied targets per joint in velocity, acceleration and jerk (finite differences over the control period), and
 slows each joint so that it can always stop inside its range at its acceleration limit (no overshoot of a limit by
 the commanded motion). :class:`MissedCommandStop` holds the arm once ``missed_command_periods_max`` control periods
@@ -23,17 +25,22 @@ _EPS = 1e-12
 
 
 def _stopping_speed(distance_rad: np.ndarray, accel_rad_s2: np.ndarray, period_s: float) -> np.ndarray:
-    """The fastest speed (J,) [rad/s] from which a joint stepping every ``period_s`` and braking at
-    ``accel_rad_s2`` still stops within ``distance_rad`` (≥ 0): v²/(2a) + v·T/2 ≤ d. Without an acceleration limit
-    (inf) it is the speed that covers the distance in one period."""
-    at = accel_rad_s2 * period_s
-    with np.errstate(invalid="ignore", divide="ignore"):
-        braking = at * (np.sqrt(0.25 + 2.0 * distance_rad / (at * period_s)) - 0.5)
-    return np.where(np.isfinite(accel_rad_s2), braking, distance_rad / period_s)
+    """The fastest speed (J,) [rad/s] from which a joint stepping every ``period_s`` (this period's step included)
+    and then slowing by ``accel_rad_s2`` x ``period_s`` each period still stops within ``distance_rad`` (≥ 0).
+
+    With dv = a·T the steps are v, v - dv, ... (n + 1 of them), covering T·((n + 1)·v - dv·n·(n + 1)/2); n is the
+    largest whole number with T·dv·n·(n + 1)/2 ≤ d. Without an acceleration limit (inf) it is d / T.
+    """
+    finite = np.isfinite(accel_rad_s2)
+    dv = np.where(finite, accel_rad_s2, 1.0) * period_s
+    n = np.floor((np.sqrt(1.0 + 8.0 * distance_rad / (dv * period_s)) - 1.0) / 2.0)
+    speed = (distance_rad / period_s + dv * n * (n + 1) / 2.0) / (n + 1)
+    return np.where(finite, speed, distance_rad / period_s)
 
 
 class MotionLimiter:
-    """Joint range and rate limits of one arm at one control period ``period_s``.
+    """Joint range and rate limits of one arm at one control period ``period_s``. ``lower_rad``/``upper_rad``
+    (J,): the range targets are clipped into (the joint limits less the margin).
 
     State: the targets applied last (J,) [rad] and their velocity [rad/s] and acceleration [rad/s²] (finite
     differences). :meth:`reset` starts it at rest at the measured positions; :meth:`limit` turns a command into the
@@ -43,8 +50,9 @@ class MotionLimiter:
     def __init__(self, robot: RobotDescription, period_s: float):
         n = robot.n_joints
         self.period_s = float(period_s)
-        self.lower_rad = np.asarray(robot.joint_lower_rad, np.float64)
-        self.upper_rad = np.asarray(robot.joint_upper_rad, np.float64)
+        self.margin_rad = float(robot.arm_target_margin_rad)
+        self.lower_rad = np.asarray(robot.joint_lower_rad, np.float64) + self.margin_rad
+        self.upper_rad = np.asarray(robot.joint_upper_rad, np.float64) - self.margin_rad
         self.velocity_max_rad_s = np.asarray(robot.joint_velocity_max_rad_s, np.float64)
         accel, jerk = robot.joint_acceleration_max_rad_s2, robot.joint_jerk_max_rad_s3
         self.acceleration_max_rad_s2 = np.full(n, np.inf) if accel is None else np.asarray(accel, np.float64)
@@ -117,7 +125,8 @@ class MotionLimiter:
     def info(self) -> dict:
         """The limits for ctl/info (per joint, in the robot description's units; null where not limited)."""
         finite = lambda a: a.tolist() if np.all(np.isfinite(a)) else None  # noqa: E731
-        return {"joint_lower_rad": self.lower_rad.tolist(), "joint_upper_rad": self.upper_rad.tolist(),
+        return {"joint_lower_rad": (self.lower_rad - self.margin_rad).tolist(),
+                "joint_upper_rad": (self.upper_rad + self.margin_rad).tolist(), "target_margin_rad": self.margin_rad,
                 "joint_velocity_max_rad_s": self.velocity_max_rad_s.tolist(),
                 "joint_acceleration_max_rad_s2": finite(self.acceleration_max_rad_s2),
                 "joint_jerk_max_rad_s3": finite(self.jerk_max_rad_s3), "period_s": self.period_s}

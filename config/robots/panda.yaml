@@ -12,6 +12,9 @@ joint_acceleration_max_rad_s2: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
 joint_jerk_max_rad_s3: [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]
 # The arm side holds (flagged HOLDING) once this many control periods in a row brought no command while it moves.
 missed_command_periods_max: 3
+# The arm side clips targets this far inside the limits: in the simulator the other joints' motion carries a joint
+# up to 2.1 mrad past a target at its limit (all joints driven to +-1e30 rad at once, docs/protocol.md §3).
+arm_target_margin_rad: 0.005
 # Home pose: gripper pointing down above the middle of the workspace.
 home_rad: [0.0, -0.35, 0.0, -2.45, 0.0, 0.55, 0.0]
 gripper_width_max_m: 0.08
