@@ -144,7 +144,8 @@ def query(session: zenoh.Session, key: str, message: dict[str, Any] | None, time
             return decode_control(reply.ok.payload.to_bytes())[1]
         except WireError as err:
             drops.count(err.reason)
-    raise ArmError(f"no reply to {key} within {timeout_s:g} s; check that the arm side is running.")
+    raise ArmError(f"no reply to {key} within {timeout_s:g} s; check that the arm side is running, and that this "
+                   f"side's certificate may ask it (docs/security.md).")
 
 
 class ZenohCamera:

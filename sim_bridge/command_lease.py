@@ -47,6 +47,7 @@ class CommandLease:
         self._holder_command_ns: int | None = None
         self.refused: collections.OrderedDict[str, int] = collections.OrderedDict()
         self.granted = 0
+        self.refused_total = 0
         self.events: collections.deque[str] = collections.deque(maxlen=256)  # for the log
 
     def client_alive(self, session: str, alive: bool) -> None:
@@ -94,6 +95,7 @@ class CommandLease:
             else:
                 ok = True
             if not ok:
+                self.refused_total += 1
                 count = self.refused.pop(source, 0) + 1
                 if count == 1:
                     self.events.append(f"commands from {source} refused: it does not hold the command lease")
@@ -112,4 +114,4 @@ class CommandLease:
         with self._lock:
             holder = None if self.holder is None else {"session": self.holder.session, "source": self.holder.source}
             return {"holder": holder, "granted": self.granted, "refused": dict(self.refused),
-                    "refused_total": sum(self.refused.values())}
+                    "refused_total": self.refused_total}
