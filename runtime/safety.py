@@ -31,6 +31,11 @@ class SafetyFilter:
     counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REASONS, 0))
     last_rad: np.ndarray | None = None
 
+    def __post_init__(self) -> None:  # scratch arrays: the filter allocates nothing per tick
+        n = len(self.max_step_rad)
+        self._low, self._high = np.zeros(n), np.zeros(n)
+        self._mask = np.zeros(n, bool)
+
     @classmethod
     def for_robot(cls, robot: RobotDescription, control_hz: float, *, max_step_fraction: float = 1.0,
                   joint_limit_margin_rad: float = 0.02) -> SafetyFilter:
@@ -72,21 +77,23 @@ class SafetyFilter:
         if not (np.all(np.isfinite(targets_rad)) and np.isfinite(gripper)):
             self.counts["non_finite"] += 1
             return self.hold(joint_pos_rad, gripper_now, out)
-        step = self.max_step_rad
+        step, low, high, mask = self.max_step_rad, self._low, self._high, self._mask
         if self.last_rad is None:
-            low, high = joint_pos_rad - step, joint_pos_rad + step
+            np.subtract(joint_pos_rad, step, out=low)
+            np.add(joint_pos_rad, step, out=high)
         else:
-            low = np.maximum(joint_pos_rad, self.last_rad) - step
-            high = np.minimum(joint_pos_rad, self.last_rad) + step
-            apart = low > high
-            if apart.any():
+            np.maximum(joint_pos_rad, self.last_rad, out=low)
+            low -= step
+            np.minimum(joint_pos_rad, self.last_rad, out=high)
+            high += step
+            if np.greater(low, high, out=mask).any():
                 self.counts["implausible_feedback"] += 1
-                low = np.where(apart, self.last_rad, low)
-                high = np.where(apart, self.last_rad, high)
+                np.copyto(low, self.last_rad, where=mask)
+                np.copyto(high, self.last_rad, where=mask)
         np.clip(targets_rad, low, high, out=out)
-        if np.any(out != targets_rad):
+        if np.not_equal(out, targets_rad, out=mask).any():
             self.counts["max_step"] += 1
-        if np.any(out < self.lower_rad) or np.any(out > self.upper_rad):
+        if np.less(out, self.lower_rad, out=mask).any() or np.greater(out, self.upper_rad, out=mask).any():
             self.counts["joint_limit"] += 1
             np.clip(out, self.lower_rad, self.upper_rad, out=out)
         self._sent(out)
@@ -112,6 +119,8 @@ class FeedbackCheck:
         self.period_s = float(period_s)
         self._last_pos: np.ndarray | None = None
         self._last_stamp_ns = 0
+        n = robot.n_joints
+        self._gap, self._bound, self._mask = np.zeros(n), np.zeros(n), np.zeros(n, bool)
 
     @classmethod
     def for_robot(cls, robot: RobotDescription, control_hz: float, safety: SafetyFilter, *,
@@ -121,22 +130,26 @@ class FeedbackCheck:
 
     def check(self, joint_pos_rad: np.ndarray, stamp_ns: int, last_command_rad: np.ndarray | None) -> str | None:
         """None when the state (positions (J,) [rad], arrival [ns]) is plausible, else one sentence why not."""
+        gap, bound, mask = self._gap, self._bound, self._mask
         if self._last_pos is not None and stamp_ns != self._last_stamp_ns:
             dt_s = max((stamp_ns - self._last_stamp_ns) * 1e-9, self.period_s)
-            moved = np.abs(joint_pos_rad - self._last_pos)
-            fast = moved > self.speed_max_rad_s * dt_s
-            if fast.any():
-                j = int(np.argmax(moved - self.speed_max_rad_s * dt_s))
-                return (f"the measured {self.joint_names[j]} moved {moved[j]:.3f} rad in {dt_s:.3f} s, faster than "
+            np.abs(np.subtract(joint_pos_rad, self._last_pos, out=gap), out=gap)
+            np.multiply(self.speed_max_rad_s, dt_s, out=bound)
+            if np.greater(gap, bound, out=mask).any():
+                j = int(np.argmax(gap - bound))
+                return (f"the measured {self.joint_names[j]} moved {gap[j]:.3f} rad in {dt_s:.3f} s, faster than "
                         f"the arm can ({self.speed_max_rad_s[j]:.3g} rad/s); the joint feedback is implausible "
                         f"(spoofed, corrupted or a faulty encoder), so the arm holds its last command")
-        self._last_pos, self._last_stamp_ns = np.array(joint_pos_rad, np.float64), stamp_ns
+        if self._last_pos is None:
+            self._last_pos = np.array(joint_pos_rad, np.float64)
+        else:
+            self._last_pos[:] = joint_pos_rad
+        self._last_stamp_ns = stamp_ns
         if last_command_rad is not None:
-            error = np.abs(joint_pos_rad - last_command_rad)
-            far = error > self.tracking_max_rad
-            if far.any():
-                j = int(np.argmax(error - self.tracking_max_rad))
-                return (f"the measured {self.joint_names[j]} is {error[j]:.3f} rad from its last command (at most "
+            np.abs(np.subtract(joint_pos_rad, last_command_rad, out=gap), out=gap)
+            if np.greater(gap, self.tracking_max_rad, out=mask).any():
+                j = int(np.argmax(gap - self.tracking_max_rad))
+                return (f"the measured {self.joint_names[j]} is {gap[j]:.3f} rad from its last command (at most "
                         f"{self.tracking_max_rad[j]:.3f} rad is plausible); the joint feedback is implausible or the "
                         f"arm is not following, so it holds its last command")
         return None
