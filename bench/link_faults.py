@@ -7,7 +7,8 @@ The bridge (``hypergoal-bridge``) runs in namespace ``hgarm<pid>`` at 10.213.<k>
 the shipped pick_place bundle shown the stack example's goal so that it never stops at a goal, as in
 bench/soak.py) in ``hghost<pid>`` at 10.213.<k>.2; nothing else is on that link and no traffic leaves it. The
 Zenoh link is mutual TLS as shipped, with fresh keys whose arm certificate names the arm's address on the veth
-link (``--insecure``: plain TCP). Scenarios, each with a fresh bridge and runtime, the fault applied once the
+link (``--insecure``: plain TCP), and without Zenoh's shared memory, which would otherwise carry every camera
+frame past the link (both namespaces see the same /dev/shm). Scenarios, each with a fresh bridge and runtime, the fault applied once the
 runtime has run ``SETTLE_S``:
 
 - ``baseline``: no fault;
@@ -141,6 +142,15 @@ class Netns:
         for ns, dev in ((self.arm, self.arm_dev), (self.host, self.host_dev)):
             self.sh("tc", "qdisc", "del", "dev", dev, "root", ns=ns, check=False)
 
+    def relay_counts(self) -> dict:
+        """The relay's counts so far (empty without a relay)."""
+        if not self.relay:
+            return {}
+        try:
+            return json.loads(self.control.with_name("relay_counts.json").read_text())
+        except (OSError, ValueError):
+            return {}
+
     def link(self, up: bool) -> None:
         self.sh("ip", "link", "set", self.host_dev, "up" if up else "down", ns=self.host)
 
@@ -190,7 +200,7 @@ def relay_child(dev_a: str, dev_b: str, control_file: str) -> int:
         socks.append(s)
     peer = {socks[0]: socks[1], socks[1]: socks[0]}
     rng = random.Random(0)
-    counts = {"forwarded": 0, "dropped": 0, "too_large": 0, "largest_frame": 0}
+    counts = {"forwarded": 0, "dropped": 0, "too_large": 0, "largest_frame": 0, "kernel_dropped": 0}
     fault, read_at, queue, n = {"loss": 0.0, "delay_s": 0.0}, 0.0, [], 0
     running = [True]
     signal.signal(signal.SIGTERM, lambda *_: running.__setitem__(0, False))
@@ -202,6 +212,9 @@ def relay_child(dev_a: str, dev_b: str, control_file: str) -> int:
         except OSError:
             counts["too_large"] += 1
 
+    counts_file = Path(control_file).with_name("relay_counts.json")
+    sol_packet, packet_statistics = 263, 6
+    kernel_drops = [0, 0]
     while running[0]:
         now = time.monotonic()
         if now >= read_at:
@@ -210,6 +223,12 @@ def relay_child(dev_a: str, dev_b: str, control_file: str) -> int:
             except (OSError, ValueError):
                 pass
             read_at = now + 0.05
+            for i, sock in enumerate(socks):  # frames the kernel dropped before this relay read them (reset on read)
+                kernel_drops[i] += struct.unpack("II", sock.getsockopt(sol_packet, packet_statistics, 8))[1]
+            counts["kernel_dropped"] = sum(kernel_drops)
+            tmp = counts_file.with_suffix(".tmp")
+            tmp.write_text(json.dumps(counts))
+            os.replace(tmp, counts_file)
         wait = min(0.05, max(0.0, queue[0][0] - now)) if queue else 0.05
         try:
             ready, _, _ = select.select(socks, [], [], wait)
@@ -303,7 +322,7 @@ def scenario(name: str, transport: str, net: Netns, folder: Path, seconds: float
     sim_file = soak.sim_config(work, rate_hz)
     security = ["--insecure"] if insecure else []
     me, soak_py = str(Path(__file__).resolve()), str(Path(soak.__file__).resolve())
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), soak.NO_SHM_ENV: "off"}
     max_steps = int(round((seconds + (CUT_WAIT_S if name == "cut" else 0)) * rate_hz))
     sends_file = work / "sends.npy"
     bridge = subprocess.Popen(["ip", "netns", "exec", net.arm, sys.executable, soak_py, "_bridge", str(sim_file), "--",
@@ -324,6 +343,7 @@ def scenario(name: str, transport: str, net: Netns, folder: Path, seconds: float
                 and time.monotonic() - started < 60:
             time.sleep(0.05)
         time.sleep(SETTLE_S)
+        relay_at_fault = net.relay_counts()
         fault_wall, fault_mono = time.time(), time.monotonic()
         if name in NETEM:
             net.netem(NETEM[name])
@@ -336,6 +356,10 @@ def scenario(name: str, transport: str, net: Netns, folder: Path, seconds: float
             result["runtime_stopped_after_cut_s"] = (round(time.monotonic() - fault_mono, 3)
                                                      if runtime.poll() is not None else None)
         runtime.wait(seconds + CUT_WAIT_S + 60)
+        relay_at_end = net.relay_counts()
+        if relay_at_end:
+            result["relay_after_fault"] = {k: relay_at_end[k] - relay_at_fault.get(k, 0) for k in
+                                           ("forwarded", "dropped", "too_large", "kernel_dropped")}
         net.clear_netem()
         net.link(True)
         got = net.sh(sys.executable, me, "_stats", str(config_file), *(["--insecure"] if insecure else []),
@@ -410,6 +434,8 @@ def lines(r: dict) -> list[str]:
            f"{b.get('seq_missing')}, out of order {b.get('out_of_order')}), watchdog holds {b.get('watchdog_holds')}, "
            f"limits {limits}; latency after the fault median {lat.get('median_ms')} ms, p99 {lat.get('p99_ms')} ms, "
            f"max {lat.get('max_ms')} ms"]
+    if r.get("relay_after_fault"):
+        out.append(f"      relay from the fault on: {r['relay_after_fault']}")
     if r["scenario"] == "cut":
         out.append(f"      cut: arm holds (watchdog) {r.get('arm_watchdog_hold_after_cut_s')} s after it; the runtime's "
                    f"last command {r.get('runtime_last_command_after_cut_s')} s after it, its process ended "

@@ -68,12 +68,33 @@ def git_commit() -> dict:
 
 
 # -- the two children -------------------------------------------------------------------------------------------------
+#: set to "off" (bench/link_faults.py does): the children's Zenoh sessions without shared memory, so that every
+#: byte, camera frames included, crosses the network link; Zenoh otherwise hands payloads over 3 KiB to a peer on
+#: the same host through /dev/shm
+NO_SHM_ENV = "HYPERGOAL_BENCH_ZENOH_SHM"
+
+
+def _zenoh_without_shm() -> None:
+    if os.environ.get(NO_SHM_ENV) != "off":
+        return
+    from hypergoal.drivers import zenoh_session
+
+    make = zenoh_session.session_config
+
+    def without_shm(*args, **kwargs):
+        config = make(*args, **kwargs)
+        config.insert_json5("transport/shared_memory/enabled", "false")
+        return config
+    zenoh_session.session_config = without_shm
+
+
 def bridge_child(sim_config: str, argv: list[str]) -> int:
     """hypergoal-bridge with its simulator config read from ``sim_config``."""
     import hypergoal.sim_bridge.bridge as bridge
     from hypergoal.config import load_sim_config
 
     bridge.load_sim_config = lambda path=None: load_sim_config(path or sim_config)
+    _zenoh_without_shm()
     return bridge.main(argv)
 
 
@@ -99,6 +120,7 @@ def runtime_child(sends_file: str, max_sends: int, argv: list[str]) -> int:
 
     for cls in (ZenohArm, CanArm):
         cls.send = recording(cls.send)
+    _zenoh_without_shm()
     try:
         return cli.main(argv)
     finally:
