@@ -101,7 +101,7 @@ def tcp_round_trip_ns() -> list[int]:
 def start_bridge(folder: Path, transport: str) -> tuple[Path, subprocess.Popen]:
     raw = yaml.safe_load(config_path(f"robots/{transport}.yaml").read_text())
     raw["description"] = str(config_path("robots/panda.yaml"))
-    raw["zenoh"]["endpoint"] = f"tcp/127.0.0.1:{free_port()}"
+    raw["zenoh"]["endpoint"] = f"{raw['zenoh']['endpoint'].split('/')[0]}/127.0.0.1:{free_port()}"  # tls/ as shipped
     if transport == "can":
         raw["can"]["port"] = free_port()
     path = folder / f"{transport}.yaml"

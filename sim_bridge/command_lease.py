@@ -61,6 +61,14 @@ class CommandLease:
                 self.events.append(f"command lease of session {session} ended: its liveliness token went away")
                 self.holder = self._holder_command_ns = None
 
+    def connected(self, sessions: set[str]) -> None:
+        """The sessions connected to the arm now (Zenoh's own peer list, which no peer can forge): a holder no
+        longer among them loses the lease even if a token under its name is still up."""
+        with self._lock:
+            if self.holder is not None and self.holder.session not in sessions:
+                self.events.append(f"command lease of session {self.holder.session} ended: it is no longer connected")
+                self.holder = self._holder_command_ns = None
+
     def request(self, session: object, source: str, now_ns: int | None = None) -> dict:
         """``ctl/lease`` from ``session`` whose commands carry ``source``: the reply ``{"granted": True, ...}``,
         ``{"granted": False, "retry": True}`` while that session's token has not been seen yet, LeaseRefused while
@@ -75,7 +83,7 @@ class CommandLease:
                 raise LeaseRefused(f"arm {self.robot_id!r} is commanded by another host (session {holder.session}, "
                                    f"for {(now_ns - holder.since_ns) / 1e9:.1f} s); stop that host's hypergoal-run "
                                    f"first, or wait until it exits.")
-            if session not in self._alive:
+            if session not in self._alive:  # the token is what ends the lease: it must be up first
                 return {"granted": False, "retry": True, "session": session}
             if holder is None or holder.source != source:
                 self.holder, self._holder_command_ns = Holder(session, source, now_ns), None

@@ -40,6 +40,8 @@ from hypergoal.wire import (
 
 CONTROL_QUERIES = ("info", "reset", "success", "stats", "lease")
 ROS2_NODE_NAME = "hypergoal_arm"
+#: while a host holds the command lease, the arm checks this often that its session is still connected [s]
+PEERS_CHECK_PERIOD_S = 0.2
 QueryHandler = Callable[[str, dict[str, Any], dict[str, str]], dict[str, Any]]
 
 
@@ -53,6 +55,7 @@ class ZenohNode:
         self._log = log
         self.source = source_id()
         self.lease = CommandLease(keys.robot_id, gate.command_timeout_ns / 1e9)
+        self._peers_checked_s = 0.0
         self._session = session = open_session(link, listen=True)
         data = {"congestion_control": zenoh.CongestionControl.DROP}
         self._camera_pub = session.declare_publisher(keys.camera_image(camera), priority=zenoh.Priority.DATA, **data)
@@ -142,6 +145,10 @@ class ZenohNode:
     def answer_queries(self, handler: QueryHandler) -> None:
         """Answer every queued ``ctl/*`` query with ``handler(name, message, parameters)``; a HypergoalError
         becomes an error reply with its sentence."""
+        now_s = time.monotonic()
+        if self.lease.holder is not None and now_s - self._peers_checked_s >= PEERS_CHECK_PERIOD_S:
+            self.lease.connected({str(zid) for zid in self._session.info.peers_zid()})
+            self._peers_checked_s = now_s
         for name, queryable in self._queryables.items():
             while (query := queryable.try_recv()) is not None:
                 self._answer(name, query, handler)
