@@ -233,6 +233,9 @@ def test_one_commander_at_a_time_until_it_exits(bridge, watch):
         assert run.returncode == 1, run.stderr
         error = json.loads(run.stdout.strip().splitlines()[-1])["error"]
         assert "is commanded by another host" in error and "Traceback" not in run.stderr
+        with pytest.raises(ArmError, match="ctl/reset is only for the host that holds the command lease"):
+            watch.control("reset", {"seed": 1})  # another host's session: it may read, not reset
+        assert watch.control("stats")["seed"] == 0
 
         # a second host publishing straight onto cmd/joints (the host's certificate, its own source): refused, counted
         before = watch.control("stats")
