@@ -341,3 +341,28 @@ def test_hypergoal_keys_init_refuses_to_replace_a_ca_and_issues_only_names_it_ca
     assert ExtendedKeyUsageOID.SERVER_AUTH in arm.extensions.get_extension_for_class(x509.ExtendedKeyUsage).value
     assert list(host.extensions.get_extension_for_class(x509.ExtendedKeyUsage).value) == \
         [ExtendedKeyUsageOID.CLIENT_AUTH]  # the host's certificate cannot serve: it cannot stand in for the arm
+
+
+def test_the_lease_follows_one_session_and_lets_ros2_in_only_while_its_holder_is_quiet():
+    from hypergoal.sim_bridge.command_lease import CommandLease, LeaseRefused
+
+    lease = CommandLease("arm0", command_timeout_s=0.25)
+    assert not lease.admits("zenoh:00000001", 0)  # nobody holds it: native commands are refused
+    assert lease.admits("ros2:ab", 0) and lease.admits("can:host", 0)
+    assert lease.request("s1", "zenoh:00000001", now_ns=0) == {"granted": False, "retry": True, "session": "s1"}
+    lease.client_alive("s1", True)
+    assert lease.request("s1", "zenoh:00000001", now_ns=0)["granted"]
+    lease.client_alive("s2", True)
+    with pytest.raises(LeaseRefused, match=r"commanded by another host \(session s1, for 2.0 s\)"):
+        lease.request("s2", "zenoh:00000002", now_ns=2_000_000_000)
+    assert lease.admits("zenoh:00000001", 10**9) and not lease.admits("zenoh:00000002", 10**9)
+    assert not lease.admits("ros2:ab", 10**9 + 250_000_000)  # the holder commanded 0.25 s ago
+    assert lease.admits("ros2:ab", 10**9 + 250_000_001)
+    assert lease.admits_control("zenoh:00000001") and not lease.admits_control("zenoh:00000002")
+    assert lease.stats()["refused"] == {"zenoh:00000001": 1, "zenoh:00000002": 1, "ros2:ab": 1}
+
+    lease.client_alive("s1", True)  # a token re-declared under the holder's name ...
+    lease.connected({"s2"})  # ... does not keep a session that is no longer connected
+    assert lease.holder is None and lease.request("s2", "zenoh:00000002")["granted"]
+    lease.client_alive("s2", False)
+    assert lease.holder is None and lease.stats()["granted"] == 2 and lease.stats()["refused_total"] == 3
