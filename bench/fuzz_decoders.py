@@ -131,6 +131,11 @@ def mutate_doc(rng: np.random.Generator, doc):
     return doc
 
 
+def _dump_yaml(doc) -> str:
+    """YAML text of a generated document (libyaml's emitter: generating inputs should not cost more than reading)."""
+    return yaml.dump(doc, Dumper=yaml.CSafeDumper)
+
+
 def _weird(rng: np.random.Generator):
     """A fresh copy of one of WEIRD_VALUES (never the shared object, which later edits would change)."""
     return copy.deepcopy(WEIRD_VALUES[int(rng.integers(len(WEIRD_VALUES)))])
@@ -154,7 +159,7 @@ def doc_text(rng: np.random.Generator, doc, dump: Callable[[object], str]) -> by
     if rng.random() < 0.75:
         try:
             return dump(mutate_doc(rng, doc)).encode()
-        except (ValueError, OverflowError, TypeError):
+        except (ValueError, OverflowError, TypeError, yaml.YAMLError):
             pass
     return mutate_bytes(rng, dump(doc).encode())
 
@@ -403,7 +408,7 @@ class Targets:
             if f.suffix == ".onnx":
                 (bundle / f.name).write_bytes(b"graph")  # read_manifest(verify=False) checks they exist
         doc = yaml.safe_load((source / "manifest.yaml").read_text())
-        make, run, errors = self._file_target("bundle/manifest.yaml", doc, lambda d: yaml.safe_dump(d),
+        make, run, errors = self._file_target("bundle/manifest.yaml", doc, _dump_yaml,
                                               lambda p: read_manifest(bundle, verify=False))
         return make, run, errors
 
@@ -412,7 +417,7 @@ class Targets:
         from hypergoal.drivers.arm_config import load_arm_config
 
         docs = [yaml.safe_load(config_path(f"robots/{n}.yaml").read_text()) for n in ("zenoh", "can")]
-        makers = [self._file_target(f"arm{i}.yaml", d, lambda d: yaml.safe_dump(d), load_arm_config)
+        makers = [self._file_target(f"arm{i}.yaml", d, _dump_yaml, load_arm_config)
                   for i, d in enumerate(docs)]
 
         def make(rng):
@@ -428,7 +433,7 @@ class Targets:
         from hypergoal.robot import load_robot
 
         doc = yaml.safe_load(config_path("robots/panda.yaml").read_text())
-        return self._file_target("robot.yaml", doc, lambda d: yaml.safe_dump(d), load_robot)
+        return self._file_target("robot.yaml", doc, _dump_yaml, load_robot)
 
     # ---- command lines
     def _argv(self, rng, options: dict[str, list[str]], required: list[str]) -> list[str]:
@@ -570,6 +575,8 @@ def main() -> int:
                   f"a documented error, {r['crashes']} crashes ({r['seconds']} s)", flush=True)
             for example in r["crash_examples"]:
                 print("   ", example, flush=True)
+            if arm is not None:
+                results["arm_side"] = arm.summary()
             if args.json:  # after each target, so that a cut-short run keeps what it measured
                 args.json.parent.mkdir(parents=True, exist_ok=True)
                 args.json.write_text(json.dumps(results, indent=1, default=str) + "\n")
