@@ -11,7 +11,8 @@ must be and what was given; :func:`json_schema` writes the same tree as JSON Sch
 other languages (``python docs/schemas/make_schemas.py`` writes them all). Field types understood: ``bool``,
 ``int``, ``float`` (always finite; text that reads as a number is taken, as PyYAML reads ``1e-6`` as text),
 ``str``, ``Literal[...]``, unions (``X | None``), ``tuple[X, ...]``, ``dict[str, X]``, nested schema dataclasses
-and ``Any`` (free JSON-like values, bounded in depth and size).
+and ``Any`` (free JSON-like values, bounded in depth and size); ``tuple[tuple[str, X], ...]`` with ``pairs=True`` is
+an ordered mapping in the file (``{joint_pos: 7, gripper: 1}``) and ordered ``(name, value)`` pairs in Python.
 A class sets ``EXTRA_KEYS = True`` to keep keys it does not know (they are ignored, not refused), and may define
 ``check(self)`` for rules across fields, raising :class:`Invalid`.
 Pure Python: the robot side imports it without pydantic.
@@ -44,17 +45,29 @@ class Invalid(Exception):
         self.path, self.message = path, message
 
 
-def spec(doc: str = "", *, default: Any = _MISSING, gt: float | None = None, ge: float | None = None,
-         lt: float | None = None, le: float | None = None, min_items: int | None = None,
-         max_items: int | None = None, pattern: str | None = None, items_gt: float | None = None) -> Any:
-    """A schema field: its description and limits (``gt``/``ge``/``lt``/``le`` on a number, ``items_gt`` on every
-    number of a list, ``min_items``/``max_items`` on a list or mapping, ``pattern`` on a string or a mapping's keys).
-    A ``default`` makes the field optional."""
+def spec(doc: str = "", *, default: Any = _MISSING, default_factory: Any = _MISSING, gt: float | None = None,
+         ge: float | None = None, lt: float | None = None, le: float | None = None, min_items: int | None = None,
+         max_items: int | None = None, pattern: str | None = None, items_gt: float | None = None,
+         items_ge: float | None = None, pairs: bool = False) -> Any:
+    """A schema field: its description and limits (``gt``/``ge``/``lt``/``le`` on a number, ``items_gt``/``items_ge``
+    on every number of a list or mapping, ``min_items``/``max_items`` on a list or mapping, ``pattern`` on a string or
+    a mapping's keys; ``pairs`` reads a mapping into ordered pairs). A ``default`` (or a ``default_factory``, called
+    for each instance and once for the JSON Schema) makes the field optional."""
     limits = {k: v for k, v in dict(gt=gt, ge=ge, lt=lt, le=le, min_items=min_items, max_items=max_items,
-                                    pattern=pattern, items_gt=items_gt).items() if v is not None}
+                                    pattern=pattern, items_gt=items_gt, items_ge=items_ge).items() if v is not None}
     if isinstance(default, (list, dict, set)):
-        raise TypeError("schema defaults must be immutable (use a tuple)")
-    return dataclasses.field(default=default, metadata={"doc": doc, **limits})
+        raise TypeError("schema defaults must be immutable (use a tuple or a default_factory)")
+    return dataclasses.field(default=default, default_factory=default_factory,
+                             metadata={"doc": doc, **limits, **({"pairs": True} if pairs else {})})
+
+
+def _item_meta(meta: dict) -> dict:
+    """The limits a list's or mapping's field sets on each of its numbers."""
+    return {k: meta[f"items_{k}"] for k in ("gt", "ge") if f"items_{k}" in meta}
+
+
+def _has_default(f: dataclasses.Field) -> bool:
+    return f.default is not _MISSING or f.default_factory is not _MISSING
 
 
 def _short(value: Any) -> str:
@@ -153,13 +166,14 @@ def _value(tp: Any, value: Any, path: str, meta: dict) -> Any:
         if "pattern" in meta and not re.fullmatch(meta["pattern"], value):
             raise Invalid(path, f"must match {meta['pattern']}, got {_short(value)}")
         return value
+    if origin is tuple and meta.get("pairs"):
+        return tuple(_value(dict[str, typing.get_args(args[0])[1]], value, path, meta).items())
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise Invalid(path, f"must be a list, got {_short(value)}")
         _count(value, path, meta)
         if len(args) == 2 and args[1] is Ellipsis:
-            item_meta = {"gt": meta["items_gt"]} if "items_gt" in meta else {}
-            return tuple(_value(args[0], v, _join(path, i), item_meta) for i, v in enumerate(value))
+            return tuple(_value(args[0], v, _join(path, i), _item_meta(meta)) for i, v in enumerate(value))
         if len(value) != len(args):
             raise Invalid(path, f"must hold {len(args)} values, got {len(value)}")
         return tuple(_value(a, v, _join(path, i), {}) for i, (a, v) in enumerate(zip(args, value)))
@@ -171,7 +185,7 @@ def _value(tp: Any, value: Any, path: str, meta: dict) -> Any:
         for key, item in value.items():
             if not isinstance(key, str) or ("pattern" in meta and not re.fullmatch(meta["pattern"], key)):
                 raise Invalid(_join(path, key), f"is not an allowed name (names match {meta.get('pattern', 'text')})")
-            out[key] = _value(args[1], item, _join(path, key), {})
+            out[key] = _value(args[1], item, _join(path, key), _item_meta(meta))
         return out
     if dataclasses.is_dataclass(tp):
         return _parse(tp, value, path)
@@ -195,7 +209,7 @@ def _parse(cls: type, raw: Any, path: str) -> Any:
     hints, values = _hints(cls), {}
     for name, f in fields.items():
         if name not in raw:
-            if f.default is _MISSING:
+            if not _has_default(f):
                 raise Invalid(_join(path, name), "is missing")
             continue
         values[name] = _value(hints[name], raw[name], _join(path, name), dict(f.metadata))
@@ -222,7 +236,8 @@ def parse(cls: type, raw: Any, *, what: str, hint: str, error: type[HypergoalErr
 def to_plain(obj: Any) -> Any:
     """A schema instance as plain YAML/JSON values (tuples become lists), the inverse of :func:`parse`."""
     if dataclasses.is_dataclass(obj):
-        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        return {f.name: to_plain(dict(value) if f.metadata.get("pairs") else value)
+                for f in dataclasses.fields(obj) for value in [getattr(obj, f.name)]}
     if isinstance(obj, (list, tuple)):
         return [to_plain(v) for v in obj]
     if isinstance(obj, dict):
@@ -250,10 +265,12 @@ def _type_schema(tp: Any, meta: dict, defs: dict) -> dict:
         return {"type": "boolean"}
     if tp is str:
         return {"type": "string", **({"pattern": f"^(?:{meta['pattern']})$"} if "pattern" in meta else {})}
+    if origin is tuple and meta.get("pairs"):
+        return _type_schema(dict[str, typing.get_args(args[0])[1]], meta, defs)
     if origin is tuple:
         out = {"type": "array"}
         if len(args) == 2 and args[1] is Ellipsis:
-            out["items"] = _type_schema(args[0], {"gt": meta["items_gt"]} if "items_gt" in meta else {}, defs)
+            out["items"] = _type_schema(args[0], _item_meta(meta), defs)
         else:
             out.update(prefixItems=[_type_schema(a, {}, defs) for a in args], items=False,
                        minItems=len(args), maxItems=len(args))
@@ -261,7 +278,7 @@ def _type_schema(tp: Any, meta: dict, defs: dict) -> dict:
                     if key in meta})
         return out
     if origin is dict:
-        out = {"type": "object", "additionalProperties": _type_schema(args[1], {}, defs)}
+        out = {"type": "object", "additionalProperties": _type_schema(args[1], _item_meta(meta), defs)}
         if "pattern" in meta:
             out["propertyNames"] = {"pattern": f"^(?:{meta['pattern']})$"}
         out.update({name: meta[key] for key, name in (("min_items", "minProperties"), ("max_items", "maxProperties"))
@@ -281,8 +298,9 @@ def _object_schema(cls: type, defs: dict) -> dict:
         prop = _type_schema(hints[f.name], dict(f.metadata), defs)
         if f.metadata.get("doc"):
             prop = {"description": f.metadata["doc"], **prop}
-        if f.default is not _MISSING:
-            prop["default"] = to_plain(f.default)
+        if _has_default(f):
+            default = f.default if f.default is not _MISSING else f.default_factory()
+            prop["default"] = to_plain(dict(default) if f.metadata.get("pairs") else default)
         else:
             required.append(f.name)
         props[f.name] = prop

@@ -273,7 +273,7 @@ def test_bad_input_is_one_sentence_and_leaves_nothing(converted, tmp_path):
           _keys(tmp_path, "cameras", images={"agentview_image": "observation.images.wrist", "wrist": "observation.x"})),
          "has no camera 'observation.images.wrist'"),
         (("convert", src, tmp_path / "w", "--to", "lerobot", "--keys", _keys(tmp_path, "unknown", speed=1)),
-         "unknown key mapping field(s) speed"),
+         "speed is not a known key"),
     ]
     for args, expected in cases:
         proc = hypergoal_dataset(*args, env=env)

@@ -83,7 +83,8 @@ def test_the_committed_json_schemas_are_what_the_code_generates():
     assert proc.returncode == 0, proc.stderr
     names = {p.name for p in SCHEMAS.glob("*.schema.json")}
     assert {"manifest.schema.json", "goal.schema.json", "sim.schema.json", "runtime.schema.json",
-            "tasks.schema.json", "robot.schema.json", "arm.schema.json"} <= names
+            "tasks.schema.json", "robot.schema.json", "arm.schema.json", "train.schema.json",
+            "lerobot_keys.schema.json"} <= names
 
 
 def _validator(name: str) -> jsonschema.Draft202012Validator:
@@ -105,6 +106,75 @@ def test_an_independent_validator_accepts_every_shipped_file():
                           ("arm.schema.json", ["robots/zenoh.yaml", "robots/can.yaml", "robots/sim.yaml"])):
         for name in files:
             _validator(schema).validate(yaml.safe_load((CONFIG_DIR / name).read_text()))
+
+
+def test_every_shipped_training_config_and_the_default_key_mapping_pass_the_committed_schemas():
+    from hypergoal.formats.keys import KeyMap
+    from hypergoal.training.config import TrainConfig, load_train_config
+
+    train = _validator("train.schema.json")
+    shipped = sorted((CONFIG_DIR / "train").glob("*.yaml"))
+    assert len(shipped) >= 10
+    for path in shipped:
+        train.validate(yaml.safe_load(path.read_text()))
+        cfg = load_train_config(path)
+        train.validate(cfg.to_dict())  # what a checkpoint stores passes too, every default filled in
+        assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    assert train.is_valid({}) and TrainConfig.from_dict({}) == TrainConfig()  # every section is optional
+    keys = _validator("lerobot_keys.schema.json")
+    assert keys.is_valid({}) and keys.is_valid(KeyMap().to_dict())
+    assert KeyMap.from_dict(KeyMap().to_dict()).state_parts == (("joint_pos", 7), ("gripper", 1))
+
+
+@pytest.mark.parametrize("raw, words", [
+    ({"optim": {"lr": 0}}, "optim.lr must be positive, got 0.0"),
+    ({"optim": {"batch_size": 2.5}}, "optim.batch_size must be a whole number, got 2.5"),
+    ({"losses": {"shaping_fraction": 1.5}}, "losses.shaping_fraction must be at most 1, got 1.5"),
+    ({"losses": {"privileged_weights": [1, -1]}}, "losses.privileged_weights.1 must be at least 0, got -1.0"),
+    ({"stages": {"policy_epochs": -1}}, "stages.policy_epochs must be at least 0, got -1"),
+    ({"augment_pixel_noise_std": 255}, "augment_pixel_noise_std must be below 255, got 255.0"),
+    ({"threads": 0}, "threads must be positive, got 0"),
+    ({"optimm": {}}, "optimm is not a known key"),
+    ({"data": {"chunk": "8"}}, "data.chunk must be a whole number, got '8'"),
+    ({"model": {"policy_hidden": 256}}, "model.policy_hidden must be a list, got 256"),
+])
+def test_the_json_schema_and_the_reader_both_refuse_a_bad_training_setting(tmp_path, raw, words):
+    from hypergoal.training.config import load_train_config
+
+    base = yaml.safe_load((CONFIG_DIR / "train" / "default.yaml").read_text())
+    bad = {**base, **{k: {**base.get(k, {}), **v} if isinstance(v, dict) and k in base else v
+                      for k, v in raw.items()}}
+    assert not _validator("train.schema.json").is_valid(bad)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(bad))
+    with pytest.raises(ConfigError) as err:
+        load_train_config(path)
+    message = str(err.value)
+    assert message.startswith(f"config file {path}: {words}") and "\n" not in message
+    assert message.endswith("; see the shipped config/train/default.yaml.")
+
+
+@pytest.mark.parametrize("raw, words", [
+    ({"images": {}}, "images must hold at least 1 values, got 0"),
+    ({"state_parts": {"joint_pos": 0}}, "state_parts.joint_pos must be positive, got 0"),
+    ({"state_parts": [["joint_pos", 7]]}, "state_parts must be a mapping"),
+    ({"speed": 1}, "speed is not a known key"),
+])
+def test_the_json_schema_and_the_reader_both_refuse_a_bad_key_mapping(raw, words):
+    from hypergoal.formats.keys import FormatError, KeyMap
+
+    assert not _validator("lerobot_keys.schema.json").is_valid(raw)
+    with pytest.raises(FormatError, match=r"^key mapping: " + words):
+        KeyMap.from_dict(raw)
+
+
+def test_a_key_mapping_that_names_a_feature_twice_is_refused():
+    from hypergoal.formats.keys import FormatError, KeyMap
+
+    with pytest.raises(FormatError, match=r"^key mapping: names LeRobot feature\(s\) observation.state more than once"):
+        KeyMap.from_dict({"action_key": "observation.state"})
+    with pytest.raises(FormatError, match=r"^key mapping: images maps 'a' to ''"):
+        KeyMap.from_dict({"images": {"a": ""}})
 
 
 @pytest.mark.parametrize("path, value", [

@@ -201,7 +201,7 @@ def test_training_config_reads_and_checks_the_photometric_augmentation():
     cfg = TrainConfig.from_dict(raw)
     assert (cfg.augment_brightness, cfg.augment_pixel_noise_std) == (0.15, 4.0)
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
-    with pytest.raises(ConfigError, match="augment_brightness must be in"):
+    with pytest.raises(ConfigError, match=r"^training config: augment_brightness must be below 1, got 1.5; "):
         TrainConfig.from_dict({**raw, "augment_brightness": 1.5})
 
 
@@ -227,19 +227,20 @@ def test_the_kept_checkpoint_still_loads_and_acts():
 
 def test_privileged_weights_scale_each_dimensions_error_and_are_checked():
     from hypergoal.errors import ConfigError
-    from hypergoal.training.config import LossConfig, TrainConfig
+    from hypergoal.training.config import TrainConfig
 
     target, mean, scale = torch.tensor([[1.0, 2.0, 3.0]]), torch.zeros(3), torch.tensor([1.0, 1.0, 2.0])
     predicted = torch.tensor([[2.0, 2.0, 0.5]])  # standardised errors 1, 0, -1
     assert float(losses.privileged_loss(predicted, target, mean, scale)) == pytest.approx(2 / 3)
     weighted = losses.privileged_loss(predicted, target, mean, scale, torch.tensor([5.0, 1.0, 0.0]))
     assert float(weighted) == pytest.approx(5 / 3)
-    cfg = LossConfig(privileged_weights=[1, 5, 5])
+    cfg = TrainConfig.from_dict({"losses": {"privileged_weights": [1, 5, 5]}}).losses
     assert cfg.privileged_weights == (1.0, 5.0, 5.0) and cfg.to_dict()["privileged_weights"] == [1.0, 5.0, 5.0]
     from hypergoal.training.objective import Objective
     assert Objective(make_policy("gcbc"), cfg, None, 0).privileged_weights.tolist() == [1.0, 5.0, 5.0]
     raw = TrainConfig.from_dict({"losses": {"privileged_weights": [1, 5]}}).to_dict()
     assert TrainConfig.from_dict(raw).losses.privileged_weights == (1.0, 5.0)
-    for bad in ([], [1, -1], "5", [True]):
-        with pytest.raises(ConfigError, match="privileged_weights must be null or a list"):
-            LossConfig(privileged_weights=bad)
+    for bad, words in (([], " must hold at least 1 values"), ([1, -1], r"\.1 must be at least 0, got -1"),
+                       ("5", " must be a list, got '5'"), ([True], r"\.0 must be a number, got True")):
+        with pytest.raises(ConfigError, match=r"^training config: losses\.privileged_weights" + words):
+            TrainConfig.from_dict({"losses": {"privileged_weights": bad}})

@@ -15,10 +15,12 @@ from pathlib import Path
 
 from hypergoal.config import schema_documents
 from hypergoal.drivers.arm_config import ArmFile
+from hypergoal.formats.keys import KeyMap
 from hypergoal.goal_scene import GoalScene
 from hypergoal.manifest import ArmInfo, ManifestDoc
 from hypergoal.robot import RobotFile
 from hypergoal.schema import json_schema, render
+from hypergoal.training.config import TrainConfig
 
 FOLDER = Path(__file__).resolve().parent
 
@@ -30,6 +32,8 @@ def documents() -> dict[str, str]:
                "robot.schema.json": (RobotFile, "hypergoal robot description, config/robots/<robot>.yaml"),
                "arm.schema.json": (ArmFile, "hypergoal arm connection config, config/robots/<arm>.yaml"),
                "arm_info.schema.json": (ArmInfo, "the arm's ctl/info reply, as checked against a bundle"),
+               "train.schema.json": (TrainConfig, "hypergoal training config, config/train/<name>.yaml"),
+               "lerobot_keys.schema.json": (KeyMap, "hypergoal LeRobot key mapping, hypergoal-dataset --keys"),
                **schema_documents()}
     return {name: render(json_schema(cls, title=title, schema_id=name)) for name, (cls, title) in classes.items()}
 
