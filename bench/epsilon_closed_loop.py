@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hypergoal.evaluation.evaluate import detection_rates, evaluate, goal_stop_tick
+from hypergoal.runtime.loop import GoalCheck
 from hypergoal.runtime.policy import Policy
 
 #: candidate thresholds, as multiples of the bundle's epsilon
@@ -52,7 +53,8 @@ def main() -> int:
     p.add_argument("--out", type=Path)
     args = p.parse_args()
     policy = Policy.from_bundle(args.bundle, threads=1)
-    hold = policy.goal_hold_ticks
+    bundle_goal = GoalCheck.of(policy.manifest)  # the threshold hypergoal-export calibrated, and its hold ticks
+    epsilon, hold = bundle_goal.epsilon, bundle_goal.hold_ticks
     traces, per_difficulty = [], {}
     for d in args.difficulty:
         seeds = list(range(args.seed, args.seed + args.episodes))
@@ -61,11 +63,11 @@ def main() -> int:
             assert len(r.distances) == len(r.success_trace), "a tick without a policy step (stale observation)"
         per_difficulty[d] = [(r.distances, r.success_trace) for r in rollouts]
         traces += per_difficulty[d]
-    rows = [outcomes(traces, m * policy.epsilon, hold) for m in GRID]
+    rows = [outcomes(traces, m * epsilon, hold) for m in GRID]
     accuracy = np.array([r["detection_accuracy"] for r in rows])
     tied = np.flatnonzero(accuracy >= accuracy.max() - 1e-12)
-    best = outcomes(traces, float(policy.epsilon * (GRID[tied[0]] + GRID[tied[-1]]) / 2), hold)
-    current = outcomes(traces, policy.epsilon, hold)
+    best = outcomes(traces, float(epsilon * (GRID[tied[0]] + GRID[tied[-1]]) / 2), hold)
+    current = outcomes(traces, epsilon, hold)
     print(f"{len(traces)} rollouts of {args.task} {' '.join(args.difficulty)} to tick {len(traces[0][0])}, "
           f"seeds {args.seed}+ (hold {hold} ticks)")
     print("epsilon  success  auto   accuracy  recall  precision")

@@ -35,7 +35,7 @@ from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
 from hypergoal.evaluation.compare import wilson_interval
 from hypergoal.runtime.goal import check_variant, default_bundle
-from hypergoal.runtime.loop import ControlLoop, LoopConfig
+from hypergoal.runtime.loop import ControlLoop, GoalCheck, LoopConfig
 from hypergoal.runtime.plot import plot_distance
 from hypergoal.runtime.policy import Policy
 
@@ -87,26 +87,27 @@ def goal_stop_tick(distances: np.ndarray, epsilon: float, hold_ticks: int) -> in
 
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
              camera_perturbation: dict[str, float] | None = None, progress: bool = True, detection: bool = True,
-             trace_success: bool = False, workers: int | None = None,
+             trace_success: bool = False, goal: GoalCheck | None = None, workers: int | None = None,
              ray_address: str | None = None, rerun_dir: Path | str | None = None) -> list[Rollout]:
     """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
     ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not.
     ``detection=False`` runs every rollout to the episode limit; ``trace_success`` records the simulator's
-    success signal after every tick (``Rollout.success_trace``).
+    success signal after every tick (``Rollout.success_trace``). ``goal``: when the loop calls the goal reached
+    (None: the bundle manifest's check; a threshold sweep passes its own).
 
     ``workers`` > 1 spreads the seeds over that many processes, ``ray_address`` over Ray tasks (``workers`` in
-    flight; None: one per CPU of the cluster); each opens the policy's bundle again (one onnxruntime thread) with
-    the policy's current ``epsilon`` and ``goal_hold_ticks``. A rollout depends only on its seed, so the
+    flight; None: one per CPU of the cluster); each opens the policy's bundle again (one onnxruntime thread) and
+    applies the same ``goal`` check. A rollout depends only on its seed, so the
     rollouts, returned in seed order, are the same either way (their ``step_ms`` timings aside). ``rerun_dir``:
     each rollout is also written there as a Rerun recording (:func:`rerun_path`) by the process that runs it."""
     if ray_address is not None:
         import_ray()  # a missing install is told before any work starts
-    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success,
+    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success, goal,
                None if rerun_dir is None else str(rerun_dir))
     if (workers or 1) == 1 and ray_address is None:
         stream = _in_process(policy, seeds, options)
     else:
-        setup = (str(policy.manifest.folder), policy.epsilon, policy.goal_hold_ticks, options)
+        setup = (str(policy.manifest.folder), options)
         stream = ordered_map(_worker_rollout, seeds, initializer=_init_worker, initargs=setup, workers=workers,
                              ray_address=ray_address)
     rollouts = []
@@ -125,7 +126,7 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
 class _Rollouts:
     """What one process needs to run rollouts: the policy, a simulator for the goal scenes (never perturbed) and
     one for the policy's camera, and the loop config. ``options`` are ``evaluate``'s (task, difficulty, max_steps,
-    camera_perturbation, detection, trace_success, rerun_dir)."""
+    camera_perturbation, detection, trace_success, goal, rerun_dir)."""
 
     def __init__(self, policy: Policy, options: tuple):
         from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
@@ -143,13 +144,13 @@ class _Rollouts:
                 self.success_trace.append(bool(self.sim.success()))
                 return sent
 
-        (self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success,
+        (self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success, goal,
          self.rerun_dir) = options
         self.policy = policy
         self._arm_class = TracedSimArm if self.trace_success else InProcessSimArm
         perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
         self.goal_sim, self.sim = SimArm(), SimArm(camera_perturbation=perturbation)
-        cfg = LoopConfig.load(policy, max_steps=max_steps or self.sim.cfg.max_episode_steps)
+        cfg = LoopConfig.load(policy, max_steps=max_steps or self.sim.cfg.max_episode_steps, goal=goal)
         self.cfg = cfg if detection else replace(cfg, epsilon=None)
 
     def rollout(self, seed: int) -> Rollout:
@@ -199,14 +200,12 @@ def _in_process(policy: Policy, seeds: list[int], options: tuple):
 _worker: _Rollouts | None = None  # a worker process's own policy and simulators, made by _init_worker
 
 
-def _init_worker(bundle: str, epsilon: float | None, goal_hold_ticks: int, options: tuple) -> None:
+def _init_worker(bundle: str, options: tuple) -> None:
     global _worker
     if _worker is not None:  # a Ray worker process reused for another evaluation
         _worker.close()
         _worker = None
-    policy = Policy.from_bundle(bundle, threads=1)
-    policy.epsilon, policy.goal_hold_ticks = epsilon, goal_hold_ticks
-    _worker = _Rollouts(policy, options)
+    _worker = _Rollouts(Policy.from_bundle(bundle, threads=1), options)
 
 
 def _worker_rollout(seed: int) -> Rollout:
@@ -284,23 +283,24 @@ class EvalRun:
 def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, episodes: int, *,
              variant: str | None = None, max_steps: int | None = None,
              camera_perturbation: dict[str, float] | None = None, threads: int = 1, progress: bool = True,
-             workers: int | None = None, ray_address: str | None = None,
+             goal: GoalCheck | None = None, workers: int | None = None, ray_address: str | None = None,
              rerun_dir: Path | str | None = None) -> EvalRun:
     """What one ``hypergoal-eval`` run computes (``hypergoal-grid`` runs it per cell): open and verify ``bundle``,
     check it holds ``variant`` (if given), run seeds ``first_seed`` .. ``first_seed + episodes - 1``
-    (``camera_perturbation`` None: unperturbed) and summarise."""
+    (``camera_perturbation`` None: unperturbed; ``goal`` None: the manifest's goal check) and summarise."""
     policy = Policy.from_bundle(bundle, threads=threads)
     check_variant(variant, policy.variant, bundle)
+    goal = goal if goal is not None else GoalCheck.of(policy.manifest)
     start = time.monotonic()
     rollouts = evaluate(policy, task, difficulty, list(range(first_seed, first_seed + episodes)),
                         max_steps=max_steps, camera_perturbation=camera_perturbation, progress=progress,
-                        workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
+                        goal=goal, workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
     header = {"bundle": str(bundle), "variant": policy.variant, "task": task, "difficulty": difficulty,
               "first_seed": first_seed, "perturb": "none" if camera_perturbation is None else "camera",
-              "epsilon": policy.epsilon, "seconds": round(time.monotonic() - start, 1)}
+              "epsilon": goal.epsilon, "seconds": round(time.monotonic() - start, 1)}
     if camera_perturbation:
         header["camera_perturbation"] = camera_perturbation
-    return EvalRun(header, summarise(rollouts), rollouts, policy.epsilon, policy.manifest.control_hz)
+    return EvalRun(header, summarise(rollouts), rollouts, goal.epsilon, policy.manifest.control_hz)
 
 
 def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:

@@ -128,7 +128,8 @@ def _main(argv: list[str] | None) -> int:
     bundle = args.bundle or default_bundle(task, args.variant)
     policy = Policy.from_bundle(bundle, threads=args.threads, trusted_key=args.trust)
     check_variant(args.variant, policy.variant, bundle)
-    log.info("bundle %s verified: %s variant, epsilon %s", bundle, policy.variant, policy.epsilon)
+    log.info("bundle %s verified: %s variant, epsilon %s", bundle, policy.variant,
+             policy.manifest.doc.goal.epsilon)
     policy.check_image(goal.image, f"goal image {args.goal}")
     cfg = LoopConfig.load(policy, rate_hz=args.rate_hz, max_steps=args.max_steps)
     arm = build_arm(args, goal.scene)

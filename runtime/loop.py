@@ -42,6 +42,28 @@ RESULT_EXIT_CODES = {"goal": EXIT_GOAL, "timeout": EXIT_TIMEOUT, "safety_stop": 
 
 
 @dataclass(frozen=True)
+class GoalCheck:
+    """When the loop calls the goal reached: the latent distance stays below ``epsilon`` for ``hold_ticks``
+    consecutive ticks; ``epsilon`` None turns goal detection off. A bundle's own check is its manifest's ``goal``
+    section (:meth:`of`); threshold sweeps pass others."""
+
+    epsilon: float | None
+    hold_ticks: int
+
+    def __post_init__(self) -> None:
+        if self.epsilon is not None and not self.epsilon > 0:  # NaN fails too
+            raise UsageError(f"the goal threshold epsilon must be positive or None (detection off), got "
+                             f"{self.epsilon}.")
+        if isinstance(self.hold_ticks, bool) or not isinstance(self.hold_ticks, int) or self.hold_ticks < 1:
+            raise UsageError(f"the goal hold ticks must be a whole number of at least 1, got {self.hold_ticks!r}.")
+
+    @classmethod
+    def of(cls, manifest) -> GoalCheck:
+        """The check a bundle's ``manifest.yaml`` sets (``goal.epsilon``, ``goal.hold_ticks``)."""
+        return cls(manifest.doc.goal.epsilon, manifest.doc.goal.hold_ticks)
+
+
+@dataclass(frozen=True)
 class LoopConfig:
     """Timing and limits of one run; seconds unless named otherwise. ``epsilon`` None turns goal detection off."""
 
@@ -59,17 +81,19 @@ class LoopConfig:
 
     @classmethod
     def load(cls, policy: Policy, *, rate_hz: float | None = None, max_steps: int | None = None,
-             path: Path | str | None = None) -> LoopConfig:
-        """From ``config/runtime.yaml`` (or ``path``), the bundle's manifest, and command-line overrides."""
+             path: Path | str | None = None, goal: GoalCheck | None = None) -> LoopConfig:
+        """From ``config/runtime.yaml`` (or ``path``), the bundle's manifest (control rate; the goal check unless
+        ``goal`` is given), and command-line overrides."""
         settings = load_runtime_settings(path)
+        goal = goal if goal is not None else GoalCheck.of(policy.manifest)
         rate = rate_hz if rate_hz is not None else policy.manifest.control_hz
         if not 0 < rate <= MAX_RATE_HZ:  # NaN fails too
             raise UsageError(f"--rate-hz must be above 0 and at most {MAX_RATE_HZ:g} Hz, got {rate}.")
         steps = max_steps if max_steps is not None else int(round(settings.episode_timeout_s * rate))
         if not 1 <= steps <= MAX_STEPS:
             raise UsageError(f"--max-steps must be within 1-{MAX_STEPS}, got {steps}.")
-        return cls(rate_hz=float(rate), max_steps=int(steps), epsilon=policy.epsilon,
-                   goal_hold_ticks=policy.goal_hold_ticks, ready_timeout_s=settings.ready_timeout_s,
+        return cls(rate_hz=float(rate), max_steps=int(steps), epsilon=goal.epsilon,
+                   goal_hold_ticks=goal.hold_ticks, ready_timeout_s=settings.ready_timeout_s,
                    obs_timeout_s=settings.obs_timeout_s, stop_timeout_s=settings.stop_timeout_s,
                    max_step_fraction=settings.max_step_fraction,
                    joint_limit_margin_rad=settings.joint_limit_margin_rad,

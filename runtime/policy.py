@@ -69,8 +69,6 @@ class Policy:
         self.proprio_mean, self.proprio_std = manifest.vector("proprio", "mean"), manifest.vector("proprio", "std")
         self.action_mean, self.action_std = manifest.vector("action", "mean"), manifest.vector("action", "std")
         self.ensemble_decay = m.action.ensemble_decay
-        self.epsilon = m.goal.epsilon
-        self.goal_hold_ticks = m.goal.hold_ticks
 
         f32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731
         self._image = np.zeros((1, *self.image_shape), np.uint8)

@@ -10,6 +10,7 @@ import pytest
 
 from hypergoal.export.bundle import export_bundle
 from hypergoal.evaluation.evaluate import Rollout, evaluate, goal_stop_tick, scene_offsets_m, summarise
+from hypergoal.runtime.loop import GoalCheck
 from hypergoal.runtime.policy import Policy
 from tests.bundle_edit import force_epsilon
 from tests.export_fixtures import make_checkpoint
@@ -104,11 +105,12 @@ def test_a_run_to_the_end_predicts_what_any_epsilon_would_do(bundle):
     full = evaluate(policy, "reach", "d0", seeds, max_steps=12, progress=False, detection=False, trace_success=True)
     assert all(r.steps == 12 and len(r.success_trace) == 12 and not r.auto_success for r in full)
     epsilon = float(np.median(np.concatenate([r.distances for r in full])))
-    policy.epsilon = epsilon
-    stopped = evaluate(policy, "reach", "d0", seeds, max_steps=12, progress=False, trace_success=True)
+    hold_ticks = policy.manifest.doc.goal.hold_ticks
+    stopped = evaluate(policy, "reach", "d0", seeds, max_steps=12, progress=False, trace_success=True,
+                       goal=GoalCheck(epsilon, hold_ticks))
     stopped_any = False
     for a, b in zip(full, stopped):
-        tick = goal_stop_tick(a.distances, epsilon, policy.goal_hold_ticks)
+        tick = goal_stop_tick(a.distances, epsilon, hold_ticks)
         np.testing.assert_allclose(b.distances, a.distances[:b.steps], rtol=1e-6)
         if tick is None:
             assert b.steps == 12 and not b.auto_success

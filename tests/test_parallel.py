@@ -17,6 +17,7 @@ import pytest
 
 from hypergoal.export.bundle import export_bundle
 from hypergoal.evaluation.evaluate import evaluate
+from hypergoal.runtime.loop import GoalCheck
 from hypergoal.runtime.policy import Policy
 from tests.export_fixtures import make_checkpoint
 
@@ -73,8 +74,8 @@ def test_eval_report_is_the_same_whatever_the_workers(bundle, tmp_path):
 
 
 def test_rollouts_cross_process_boundaries_whole(bundle):
-    """evaluate() itself: the per-tick arrays come back from the workers bit for bit, and the policy's epsilon as
-    the caller set it travels to the workers' own policies."""
+    """evaluate() itself: the per-tick arrays come back from the workers bit for bit, and the goal check the caller
+    gives travels to the workers' own control loops."""
     policy = Policy.from_bundle(bundle)
     kw = dict(max_steps=6, progress=False, detection=False, trace_success=True)
     here = evaluate(policy, "reach", "d0", SEEDS[:2], **kw)
@@ -85,9 +86,10 @@ def test_rollouts_cross_process_boundaries_whole(bundle):
         np.testing.assert_array_equal(a.distances, b.distances)
         np.testing.assert_array_equal(a.success_trace, b.success_trace)
         assert b.step_ms.shape == (6,)
-    policy.epsilon = 1e9  # "done" as soon as the hold ticks have passed, if the workers see it
-    done = evaluate(policy, "reach", "d0", SEEDS[:2], max_steps=6, progress=False, workers=2)
-    assert all(r.auto_success and r.steps == policy.goal_hold_ticks for r in done)
+    hold_ticks = policy.manifest.doc.goal.hold_ticks + 1  # not the manifest's: the workers must get both values
+    done = evaluate(policy, "reach", "d0", SEEDS[:2], max_steps=6, progress=False, workers=2,
+                    goal=GoalCheck(1e9, hold_ticks))  # "done" as soon as the hold ticks have passed
+    assert all(r.auto_success and r.steps == hold_ticks for r in done)
 
 
 def test_ctrl_c_stops_the_workers_without_a_traceback(bundle, tmp_path):
