@@ -512,14 +512,22 @@ TARGET_NAMES = ("zenoh_command", "zenoh_state", "zenoh_image", "zenoh_control", 
                 "cli_run", "cli_bridge")
 
 
-def fuzz(name: str, targets: Targets, cases: int, rng: np.random.Generator) -> dict:
+#: a long target reports its counts so far this often [cases] (``progress``), so that a cut-short run keeps them
+PROGRESS_CASES = 5000
+
+
+def fuzz(name: str, targets: Targets, cases: int, rng: np.random.Generator,
+         progress: Callable[[dict], None] | None = None) -> dict:
     make, run, documented = getattr(targets, name)()
     ok = refused = 0
     crashes: list[str] = []
     crash_count = 0
     t0 = time.perf_counter()
     quiet = io.StringIO()
-    for _ in range(cases):
+    for i in range(cases):
+        if progress is not None and i and i % PROGRESS_CASES == 0:
+            progress({"cases": i, "accepted": ok, "refused_documented": refused, "crashes": crash_count,
+                      "crash_examples": crashes, "seconds": round(time.perf_counter() - t0, 1), "partial": True})
         case = make(rng)
         try:
             with contextlib.redirect_stderr(quiet):  # argparse prints each refusal
@@ -569,7 +577,12 @@ def main() -> int:
         arm = None if args.no_arm else ArmSide(rng)
         targets = Targets(rng, folder, arm)
         for name in args.only or TARGET_NAMES:
-            r = fuzz(name, targets, args.cases, rng)
+            def progress(partial: dict, name: str = name) -> None:
+                results["targets"][name] = partial
+                if args.json:
+                    args.json.parent.mkdir(parents=True, exist_ok=True)
+                    args.json.write_text(json.dumps(results, indent=1, default=str) + "\n")
+            r = fuzz(name, targets, args.cases, rng, progress)
             results["targets"][name] = r
             print(f"{name:18s} {r['cases']} cases: {r['accepted']} accepted, {r['refused_documented']} refused with "
                   f"a documented error, {r['crashes']} crashes ({r['seconds']} s)", flush=True)
