@@ -276,6 +276,29 @@ def test_any_value_in_any_config_file_is_taken_or_refused_in_one_sentence(tmp_pa
 
 
 @FUZZ
+@given(name=st.sampled_from(["default.yaml", "task_chunk8_sharp_aug.yaml", "keys"]), data=st.data())
+def test_any_value_in_a_training_config_or_key_mapping_is_taken_or_refused_in_one_sentence(tmp_path, name, data):
+    from hypergoal.formats.keys import FormatError, KeyMap
+    from hypergoal.training.config import TrainConfig, load_train_config
+    from hypergoal.training.data import DataError
+
+    raw = KeyMap().to_dict() if name == "keys" else yaml.safe_load((CONFIG_DIR / "train" / name).read_text())
+    path_in = data.draw(st.sampled_from(list(_leaf_paths(raw))))
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(_replaced(raw, path_in, data.draw(values))))
+    try:
+        loaded = KeyMap.load(path) if name == "keys" else load_train_config(path)
+    except (ConfigError, DataError, FormatError) as err:
+        assert "\n" not in str(err) and str(err).endswith(".")
+        return
+    assert _all_finite(to_plain(loaded)) and type(loaded).from_dict(loaded.to_dict()) == loaded
+    if isinstance(loaded, TrainConfig):
+        assert loaded.optim.lr > 0 and loaded.stages.policy_epochs >= 0 and 0 <= loaded.augment_brightness < 1
+    else:
+        assert loaded.images and all(width >= 1 for _, width in loaded.state_parts)
+
+
+@FUZZ
 @given(data=st.binary(max_size=300) | st.text(max_size=300).map(str.encode))
 def test_any_config_file_bytes_are_taken_or_refused_in_one_sentence(tmp_path, data):
     path = tmp_path / "runtime.yaml"
