@@ -59,7 +59,7 @@ WEIRD_VALUES = [None, True, False, 0, -1, 1, 2**63, -(2**63), 10**30, 1e308, flo
                 [[[[[]]]]], "1e-2", "0x10", -0.0, 3.5, "tls/127.0.0.1:1", "tcp/1.2.3.4:99999"]
 
 
-# -- mutations ----------------------------------------------------------------------------------------------------------
+# -- mutations ---------------------------------------------------------------------------------------------------------
 def mutate_bytes(rng: np.random.Generator, data: bytes) -> bytes:
     """One to four random edits of ``data``, or (one time in ten) random bytes of random length."""
     if rng.random() < 0.1 or not data:
@@ -164,7 +164,7 @@ def doc_text(rng: np.random.Generator, doc, dump: Callable[[object], str]) -> by
     return mutate_bytes(rng, dump(doc).encode())
 
 
-# -- the arm side ---------------------------------------------------------------------------------------------------------
+# -- the arm side ------------------------------------------------------------------------------------------------------
 class ArmSide:
     """The bridge's command path without its transports: finite check, gate, missed-command stop, SimArm.apply."""
 
@@ -235,7 +235,7 @@ class ArmSide:
                 "watchdog_holds": self.gate.watchdog_holds}
 
 
-# -- targets --------------------------------------------------------------------------------------------------------------
+# -- targets -----------------------------------------------------------------------------------------------------------
 class Targets:
     """Each target: ``name -> (make_input(rng), run(input))``; ``run`` raises only documented errors."""
 

@@ -8,8 +8,8 @@ the shipped pick_place bundle shown the stack example's goal so that it never st
 bench/soak.py) in ``hghost<pid>`` at 10.213.<k>.2; nothing else is on that link and no traffic leaves it. The
 Zenoh link is mutual TLS as shipped, with fresh keys whose arm certificate names the arm's address on the veth
 link (``--insecure``: plain TCP), and without Zenoh's shared memory, which would otherwise carry every camera
-frame past the link (both namespaces see the same /dev/shm). Scenarios, each with a fresh bridge and runtime, the fault applied once the
-runtime has run ``SETTLE_S``:
+frame past the link (both namespaces see the same /dev/shm). Scenarios, each with a fresh bridge and runtime, the
+fault applied once the runtime has run ``SETTLE_S``:
 
 - ``baseline``: no fault;
 - ``loss10``, ``loss30``: ``tc qdisc add dev <veth> root netem loss 10%|30%`` on both ends (each direction);
@@ -335,7 +335,8 @@ def scenario(name: str, transport: str, net: Netns, folder: Path, seconds: float
         runtime = subprocess.Popen(
             ["ip", "netns", "exec", net.host, sys.executable, soak_py, "_runtime", str(sends_file),
              str(max_steps + 100), "--", "--goal", str(soak.GOAL_IMAGE), "--bundle", str(soak.BUNDLE), "--robot",
-             str(config_file), "--rate-hz", f"{rate_hz:g}", "--max-steps", str(max_steps), "--json", "--log-level", "INFO", *security],
+             str(config_file), "--rate-hz", f"{rate_hz:g}", "--max-steps", str(max_steps), "--json", "--log-level",
+             "INFO", *security],
             env=env, stdout=open(work / "runtime.out", "w"), stderr=open(work / "runtime.err", "w"))
         # the fault comes SETTLE_S after the loop's first command (the runtime's ready wait varies with the load)
         started = time.monotonic()
@@ -437,7 +438,8 @@ def lines(r: dict) -> list[str]:
     if r.get("relay_after_fault"):
         out.append(f"      relay from the fault on: {r['relay_after_fault']}")
     if r["scenario"] == "cut":
-        out.append(f"      cut: arm holds (watchdog) {r.get('arm_watchdog_hold_after_cut_s')} s after it; the runtime's "
+        out.append(f"      cut: arm holds (watchdog) {r.get('arm_watchdog_hold_after_cut_s')} s after it; the "
+                   f"runtime's "
                    f"last command {r.get('runtime_last_command_after_cut_s')} s after it, its process ended "
                    f"{r.get('runtime_stopped_after_cut_s')} s after it: {rt.get('reason') or rt.get('stderr_tail')}")
     if r.get("stats_error"):
@@ -500,7 +502,8 @@ def main() -> int:
         if net.arm in left or net.host in left:
             print(f"could not remove the namespaces {net.arm}, {net.host}: remove them with ip netns del",
                   file=sys.stderr)
-    print(f"faults by {results['faults_by']}; commit {results['commit'][:12]}, load average at start {results['load1_start']:.2f} on "
+    print(f"faults by {results['faults_by']}; commit {results['commit'][:12]}, load average at start "
+          f"{results['load1_start']:.2f} on "
           f"{os.cpu_count()} cores, timeouts {results['timeouts']}")
     return 0
 
