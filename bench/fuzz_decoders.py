@@ -522,12 +522,14 @@ def fuzz(name: str, targets: Targets, cases: int, rng: np.random.Generator,
     ok = refused = 0
     crashes: list[str] = []
     crash_count = 0
+    kinds: dict[str, int] = {}  # crashes by exception type and the line that raised it
     t0 = time.perf_counter()
     quiet = io.StringIO()
     for i in range(cases):
         if progress is not None and i and i % PROGRESS_CASES == 0:
             progress({"cases": i, "accepted": ok, "refused_documented": refused, "crashes": crash_count,
-                      "crash_examples": crashes, "seconds": round(time.perf_counter() - t0, 1), "partial": True})
+                      "crash_kinds": kinds, "crash_examples": crashes, "seconds": round(time.perf_counter() - t0, 1),
+                      "partial": True})
         case = make(rng)
         try:
             with contextlib.redirect_stderr(quiet):  # argparse prints each refusal
@@ -541,19 +543,25 @@ def fuzz(name: str, targets: Targets, cases: int, rng: np.random.Generator,
                 crash_count += 1  # a documented type, but not one sentence
                 if len(crashes) < 3:
                     crashes.append(f"{case!r:.300}: {type(err).__name__} not one sentence: {message!r:.300}")
+                kind = f"{type(err).__name__} not one sentence"
+                kinds[kind] = kinds.get(kind, 0) + 1
             else:
                 refused += 1
         except RecursionError as err:
             crash_count += 1
+            kinds["RecursionError"] = kinds.get("RecursionError", 0) + 1
             if len(crashes) < 3:
                 crashes.append(f"{case!r:.300}: {type(err).__name__}")
         except Exception as err:  # noqa: BLE001 - a crash is what we count
             crash_count += 1
+            where = traceback.extract_tb(err.__traceback__)[-1]
+            kind = f"{type(err).__name__} at {Path(where.filename).name}:{where.lineno}"
+            kinds[kind] = kinds.get(kind, 0) + 1
             if len(crashes) < 3:
                 crashes.append(f"{case!r:.300}: {type(err).__name__}: {err!s:.300}\n"
-                               f"{traceback.format_exc(limit=-3)}")
+                               f"{traceback.format_exc(limit=-3)[-600:]}")
     return {"cases": cases, "accepted": ok, "refused_documented": refused, "crashes": crash_count,
-            "crash_examples": crashes, "seconds": round(time.perf_counter() - t0, 1)}
+            "crash_kinds": kinds, "crash_examples": crashes, "seconds": round(time.perf_counter() - t0, 1)}
 
 
 def main() -> int:
@@ -585,7 +593,8 @@ def main() -> int:
             r = fuzz(name, targets, args.cases, rng, progress)
             results["targets"][name] = r
             print(f"{name:18s} {r['cases']} cases: {r['accepted']} accepted, {r['refused_documented']} refused with "
-                  f"a documented error, {r['crashes']} crashes ({r['seconds']} s)", flush=True)
+                  f"a documented error, {r['crashes']} crashes ({r['seconds']} s) {r['crash_kinds'] or ''}",
+                  flush=True)
             for example in r["crash_examples"]:
                 print("   ", example, flush=True)
             if arm is not None:
