@@ -195,7 +195,8 @@ def test_killing_the_runtime_makes_the_bridge_hold_within_its_command_timeout(ri
     held_after_s = time.monotonic() - killed
     # the last command arrived before the kill, so the watchdog must hold within its timeout of it
     assert held_after_s < rig.command_timeout_s + 0.5, f"the bridge held {held_after_s:.2f} s after the kill"
-    assert_holds(rig.arm)
+    # the hold begins while the arm moves (~0.06 rad a tick): it comes to rest within ~6 ticks, as after an e-stop
+    assert_holds(rig.arm, settle_ticks=6)
     stats = rig.arm.control("stats")
     assert stats["holding"] and not stats["estopped"]
     assert stats["watchdog_holds"] == before["watchdog_holds"] + 1
