@@ -137,6 +137,15 @@ def test_every_shipped_training_config_and_the_default_key_mapping_pass_the_comm
     ({"optimm": {}}, "optimm is not a known key"),
     ({"data": {"chunk": "8"}}, "data.chunk must be a whole number, got '8'"),
     ({"model": {"policy_hidden": 256}}, "model.policy_hidden must be a list, got 256"),
+    ({"model": {"variant": "big"}}, "model.variant must be one of 'full', 'goal', 'gcbc', 'hyperzero', got 'big'"),
+    ({"model": {"policy_hidden": [256]}}, "model.policy_hidden must hold at least 2 values, got 1"),
+    ({"model": {"latent_dim": 0}}, "model.latent_dim must be positive, got 0"),
+    ({"model": {"encoder_keypoint_temperature": -1}}, "model.encoder_keypoint_temperature must be positive, got -1"),
+    ({"data": {"context": 3}}, "data.context must be one of 2, got 3"),
+    ({"data": {"valid_fraction": 1}}, "data.valid_fraction must be below 1, got 1.0"),
+    ({"data": {"crop_px": [0, -4, 32, 32]}}, "data.crop_px.1 must be at least 0, got -4"),
+    ({"data": {"crop_px": [0, 0, 32]}}, "data.crop_px must hold at least 4 values, got 3"),
+    ({"data": {"image_size_px": 0}}, "data.image_size_px must be positive, got 0"),
 ])
 def test_the_json_schema_and_the_reader_both_refuse_a_bad_training_setting(tmp_path, raw, words):
     from hypergoal.training.config import load_train_config

@@ -298,18 +298,28 @@ def test_crop_outside_the_image_and_mismatched_action_dims_are_refused(tmp_path)
 
 
 @pytest.mark.parametrize("raw,words", [
-    ({"image_px": 64}, ["image_px", "known keys are: image_key", "split_seed"]),
-    ({"image_size_px": 0}, ["image_size_px", "positive integer"]),
-    ({"chunk": "8"}, ["chunk", "positive integer"]),
-    ({"valid_fraction": 1.0}, ["valid_fraction", "[0, 1)"]),
-    ({"crop_px": [-1, 0, 10, 10]}, ["crop_px", "top, left >= 0"]),
-    ({"context": 3}, ["context must be 2"]),
-    ({"privileged_keys": "eef_pos"}, ["privileged_keys"]),
+    ({"image_px": 64}, ["data config: image_px is not a known key (known: image_key,", "split_seed, split_from_masks)"]),
+    ({"image_size_px": 0}, ["image_size_px must be positive, got 0"]),
+    ({"chunk": "8"}, ["chunk must be a whole number, got '8'"]),
+    ({"valid_fraction": 1.0}, ["valid_fraction must be below 1, got 1.0"]),
+    ({"valid_fraction": -0.1}, ["valid_fraction must be at least 0, got -0.1"]),
+    ({"crop_px": [-1, 0, 10, 10]}, ["crop_px.0 must be at least 0, got -1"]),
+    ({"crop_px": [0, 0, 10, 0]}, ["crop_px must be [top, left, height, width] with height and width at least 1 px, "
+                                  "got [0, 0, 10, 0]"]),
+    ({"crop_px": [0, 0, 10]}, ["crop_px must hold at least 4 values, got 3"]),
+    ({"context": 3}, ["context must be one of 2, got 3"]),
+    ({"privileged_keys": "eef_pos"}, ["privileged_keys must be a list, got 'eef_pos'"]),
+    ({"privileged_keys": ["eef_pos", ""]}, ["privileged_keys must list non-empty obs key names"]),
+    ({"joint_key": ""}, ["joint_key must be a non-empty obs key name"]),
+    ({"split_seed": -1}, ["split_seed must be at least 0, got -1"]),
 ])
 def test_data_config_is_validated(raw, words):
     with pytest.raises(DataError) as err:
         DataConfig.from_dict(raw)
-    assert all(word in str(err.value) for word in words), str(err.value)
+    message = str(err.value)
+    assert all(word in message for word in words), message
+    assert message.startswith("data config: ") and "\n" not in message
+    assert message.endswith("; see the data section of config/train/default.yaml.")
     assert DataConfig.from_dict({"valid_fraction": 0}).valid_fraction == 0.0
 
 

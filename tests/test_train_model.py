@@ -138,14 +138,21 @@ def test_prediction_loss_does_not_pull_the_target_latent():
 def test_model_config_rejects_bad_values():
     from hypergoal.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="variants are: full, goal, gcbc, hyperzero"):
-        ModelConfig(variant="big")
-    with pytest.raises(ConfigError, match="must be positive"):
-        ModelConfig(latent_dim=0)
-    with pytest.raises(ConfigError, match="unknown model settings"):
-        ModelConfig.from_dict({"latnet_dim": 3})
-    with pytest.raises(ConfigError, match="encoder_keypoint_temperature must be positive"):
-        ModelConfig(encoder_keypoint_temperature=0.0)
+    for raw, message in [
+            ({"variant": "big"}, "variant must be one of 'full', 'goal', 'gcbc', 'hyperzero', got 'big'"),
+            ({"latent_dim": 0}, "latent_dim must be positive, got 0"),
+            ({"step_init": -0.1}, "step_init must be positive, got -0.1"),
+            ({"latnet_dim": 3}, "latnet_dim is not a known key (known: variant, latent_dim,"),
+            ({"encoder_keypoint_temperature": 0.0}, "encoder_keypoint_temperature must be positive, got 0.0"),
+            ({"policy_hidden": [64, 64, 64]}, "policy_hidden must hold at most 2 values, got 3"),
+            ({"policy_hidden": [64, 0]}, "policy_hidden.1 must be positive, got 0"),
+            ({"gcbc_hidden": []}, "gcbc_hidden must hold at least 1 values, got 0")]:
+        with pytest.raises(ConfigError) as err:
+            ModelConfig.from_dict(raw)
+        assert str(err.value).startswith(f"model config: {message}"), str(err.value)
+    sharp = ModelConfig.from_dict({"encoder_keypoint_temperature": 8, "policy_hidden": [32, 16]})
+    assert sharp.encoder_keypoint_temperature == 8.0 and sharp.policy_hidden == (32, 16)
+    assert ModelConfig.from_dict(sharp.to_dict()) == sharp and sharp.to_dict()["policy_hidden"] == [32, 16]
 
 
 def test_a_learned_keypoint_temperature_sharpens_the_softmax_and_is_trained():

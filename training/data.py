@@ -12,18 +12,20 @@ import json
 import re
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import ExitStack
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import cv2
 import h5py
 import numpy as np
 
 from hypergoal.errors import HypergoalError
+from hypergoal.schema import Invalid, parse, spec, to_plain
 from hypergoal.training.goal_threshold import spread
 
-CONTEXT_FRAMES = 2  # the policy sees frames t-1 and t (DESIGN §2: context L = 2)
+ContextFrames = Literal[2]  # the policy sees frames t-1 and t (DESIGN §2: context L = 2)
+CONTEXT_FRAMES: int = get_args(ContextFrames)[0]
 STD_FLOOR = 1e-3  # a dimension that never moves (a gripper left open) normalises to 0 instead of dividing by 0
 SPLITS = ("train", "valid")
 HELD_OUT_DEMOS = 4  # validation demos whose frames a checkpoint carries for the export's parity check
@@ -43,82 +45,48 @@ def _is_int(value: Any) -> bool:
 class DataConfig:
     """Which obs keys hold what, and how frames become training samples.
 
-    ``image_key``: RGB camera frames (T, H, W, 3) uint8. ``joint_key``: joint positions (T, J) [rad].
-    ``gripper_key``: gripper opening (T, G). ``privileged_keys``: simulator state regressed when the encoder is
-    pretrained (e.g. positions [m], grasp flag), flattened per frame. ``image_size_px``: side of the square
-    training image [px]. ``crop_px``: (top, left, height, width) [source px] cut out before the resize, or None for
-    the whole frame. ``context``: frames the policy sees (t-1, t). ``chunk``: future actions per sample.
-    ``valid_fraction``: share of demos held out for validation, chosen by ``split_seed``, for the files without
-    robomimic split masks; ``split_from_masks``: a file's ``mask/train`` and ``mask/valid`` decide its split (false:
-    every file is split by ``valid_fraction``).
+    A schema class: each field's limits are checked when read through :meth:`from_dict` or ``TrainConfig``
+    (constructing it directly checks nothing); :meth:`check` adds the rules the limits cannot say (non-empty obs key names, a crop of at least 1x1 px).
     """
 
-    image_key: str = "agentview_image"
-    joint_key: str = "joint_pos"
-    gripper_key: str = "gripper"
-    privileged_keys: tuple[str, ...] = ("eef_pos", "object_pos", "grasp")
-    image_size_px: int = 64
-    crop_px: tuple[int, int, int, int] | None = None
-    context: int = CONTEXT_FRAMES
-    chunk: int = 8
-    valid_fraction: float = 0.1
-    split_seed: int = 0
-    split_from_masks: bool = True
+    image_key: str = spec("obs key of the RGB camera frames (T, H, W, 3) uint8", default="agentview_image")
+    joint_key: str = spec("obs key of the joint positions (T, J) [rad]", default="joint_pos")
+    gripper_key: str = spec("obs key of the gripper opening (T, G)", default="gripper")
+    privileged_keys: tuple[str, ...] = spec(
+        "obs keys of the simulator state regressed when the encoder is pretrained (e.g. positions [m], grasp flag), "
+        "flattened per frame", default=("eef_pos", "object_pos", "grasp"))
+    image_size_px: int = spec("side of the square training image [px]", default=64, gt=0)
+    crop_px: tuple[int, ...] | None = spec(
+        "[top, left, height, width] cut out of each frame before the resize [source px]; null: the whole frame",
+        default=None, min_items=4, max_items=4, items_ge=0)
+    context: ContextFrames = spec("frames the policy sees (t-1 and t)", default=CONTEXT_FRAMES)
+    chunk: int = spec("future actions per sample", default=8, gt=0)
+    valid_fraction: float = spec("share of demos held out for validation in the files without robomimic split "
+                                 "masks (or in every file when split_from_masks is false)", default=0.1, ge=0, lt=1)
+    split_seed: int = spec("seed that chooses the validation demos", default=0, ge=0)
+    split_from_masks: bool = spec("a file's mask/train and mask/valid decide its split", default=True)
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
+        """Rules the field limits cannot say: obs key names are non-empty; a crop is at least 1x1 px."""
         for name in ("image_key", "joint_key", "gripper_key"):
-            value = getattr(self, name)
-            if not isinstance(value, str) or not value:
-                raise DataError(f"data config {name} must be a non-empty key name, got {value!r}.")
-        keys = self.privileged_keys
-        if not isinstance(keys, tuple) or not all(isinstance(k, str) and k for k in keys):
-            raise DataError(f"data config privileged_keys must be a list of key names, got {keys!r}.")
-        for name in ("image_size_px", "chunk"):
-            value = getattr(self, name)
-            if not _is_int(value) or value < 1:
-                raise DataError(f"data config {name} must be a positive integer, got {value!r}.")
-        if not _is_int(self.split_seed) or self.split_seed < 0:
-            raise DataError(f"data config split_seed must be a non-negative integer, got {self.split_seed!r}.")
-        if self.context != CONTEXT_FRAMES or not _is_int(self.context):
-            raise DataError(f"data config context must be {CONTEXT_FRAMES} (the policy sees frames t-1 and t), "
-                            f"got {self.context!r}.")
-        if not isinstance(self.split_from_masks, bool):
-            raise DataError(f"data config split_from_masks must be true or false, got {self.split_from_masks!r}.")
-        fraction = self.valid_fraction
-        if not isinstance(fraction, float) or not 0.0 <= fraction < 1.0:
-            raise DataError(f"data config valid_fraction must be a number in [0, 1), got {fraction!r}.")
-        crop = self.crop_px
-        if crop is not None and not (isinstance(crop, tuple) and len(crop) == 4 and all(_is_int(v) for v in crop)
-                                     and min(crop[:2]) >= 0 and min(crop[2:]) >= 1):
-            raise DataError(f"data config crop_px must be null or [top, left, height, width] with top, left >= 0 "
-                            f"and height, width >= 1 [px], got {crop!r}.")
+            if not getattr(self, name):
+                raise Invalid(name, "must be a non-empty obs key name, got ''")
+        if not all(self.privileged_keys):
+            raise Invalid("privileged_keys", f"must list non-empty obs key names, got {list(self.privileged_keys)}")
+        if self.crop_px is not None and min(self.crop_px[2:]) < 1:
+            raise Invalid("crop_px", f"must be [top, left, height, width] with height and width at least 1 px, "
+                                     f"got {list(self.crop_px)}")
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any]) -> DataConfig:
-        """Build from a YAML ``data`` section; unknown keys and invalid values raise :class:`DataError`."""
-        if not isinstance(raw, Mapping):
-            raise DataError(f"the data config must be a mapping of settings, got {raw!r}.")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(raw) - set(known))
-        if unknown:
-            raise DataError(f"unknown data config key(s) {', '.join(map(str, unknown))}; "
-                            f"the known keys are: {', '.join(known)}.")
-        values = dict(raw)
-        if isinstance(values.get("privileged_keys"), list):
-            values["privileged_keys"] = tuple(values["privileged_keys"])
-        if isinstance(values.get("crop_px"), list):
-            values["crop_px"] = tuple(values["crop_px"])
-        fraction = values.get("valid_fraction")
-        if _is_int(fraction) or isinstance(fraction, np.floating):
-            values["valid_fraction"] = float(fraction)
-        return cls(**values)
+        """Build from a YAML ``data`` section; a missing key takes its default, an unknown key or invalid value
+        raises one :class:`DataError` naming the key."""
+        return parse(cls, dict(raw) if isinstance(raw, Mapping) else raw, what="data config",
+                     hint="see the data section of config/train/default.yaml", error=DataError)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values (lists, not tuples) for a checkpoint; :meth:`from_dict` reads them back."""
-        values = asdict(self)
-        values["privileged_keys"] = list(self.privileged_keys)
-        values["crop_px"] = None if self.crop_px is None else list(self.crop_px)
-        return values
+        return to_plain(self)
 
 
 @dataclass(frozen=True)

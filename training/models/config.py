@@ -1,66 +1,55 @@
-"""ModelConfig: sizes of every part of a goal-conditioned policy, validated on load."""
+"""ModelConfig: sizes of every part of a goal-conditioned policy, a schema class (limits on each field)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
-from typing import Any, Mapping
+from dataclasses import dataclass
+from typing import Any, Literal, Mapping, get_args
 
 from hypergoal.errors import ConfigError
+from hypergoal.schema import parse, spec, to_plain
 
-VARIANTS = ("full", "goal", "gcbc", "hyperzero")
+Variant = Literal["full", "goal", "gcbc", "hyperzero"]
+VARIANTS: tuple[str, ...] = get_args(Variant)
 
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """``variant``: full (theta from current and goal latents), goal (G-variant: theta from the goal latent only,
-    computed once per goal), gcbc (a fixed MLP on [z, z_goal, s]), hyperzero (direct per-layer heads from the goal).
+    """The policy variant and the sizes of its encoder, hypernetwork, target MLP and latent dynamics model.
 
-    ``latent_dim``: image latent z; ``encoder_keypoint_temperature``: None (plain spatial softmax) or the initial
-    learned gain on the encoder's keypoint logits (see ConvEncoder); ``proprio_embed_dim``: encoded proprioception;
-    ``policy_hidden``: hidden widths of the target MLP pi; ``cond_dim``: conditioning embedding alpha fed to the hypernetwork; ``blocks``/``width``/
-    ``rank``/``probe_rank``/``step_init``: HyPoGen refinement; ``gcbc_hidden``: the GCBC MLP (sized to a comparable
-    parameter count); ``hyperzero_rank``/``hyperzero_width``: its heads; ``dynamics_hidden``: the latent model Phi.
+    A schema class: each field's doc says what it sizes, and its limits are checked when read through
+    :meth:`from_dict` or ``TrainConfig`` (constructing it directly checks nothing).
     """
 
-    variant: str = "full"
-    latent_dim: int = 64
-    encoder_channels: int = 16
-    encoder_keypoints: int = 32
-    encoder_keypoint_temperature: float | None = None
-    proprio_embed_dim: int = 16
-    policy_hidden: tuple[int, ...] = (256, 256)
-    cond_dim: int = 128
-    blocks: int = 8
-    width: int = 64
-    rank: int = 4
-    probe_rank: int = 4
-    step_init: float = 0.01
-    gcbc_hidden: tuple[int, ...] = (768, 768, 768)
-    hyperzero_rank: int = 8
-    hyperzero_width: int = 256
-    dynamics_hidden: int = 256
-
-    def __post_init__(self) -> None:
-        if self.variant not in VARIANTS:
-            raise ConfigError(f"unknown variant {self.variant!r}; variants are: {', '.join(VARIANTS)}.")
-        for f in fields(self):
-            value = getattr(self, f.name)
-            values = value if isinstance(value, tuple) else (value,)
-            if f.name == "encoder_keypoint_temperature" and value is None:
-                continue
-            if f.name != "variant" and not all(isinstance(v, (int, float)) and v > 0 for v in values):
-                raise ConfigError(f"model setting {f.name} must be positive, got {value!r}.")
-        if len(self.policy_hidden) != 2:
-            raise ConfigError("policy_hidden must list exactly two widths: the target MLP has 3 layers.")
+    variant: Variant = spec("full: theta from current and goal latents; goal: theta from the goal latent only, once "
+                            "per goal; gcbc: a fixed MLP on [z, z_goal, s]; hyperzero: per-layer heads from the goal",
+                            default="full")
+    latent_dim: int = spec("width of the image latent z", default=64, gt=0)
+    encoder_channels: int = spec("channels of the image encoder's convolutions", default=16, gt=0)
+    encoder_keypoints: int = spec("spatial-softmax keypoints of the image encoder", default=32, gt=0)
+    encoder_keypoint_temperature: float | None = spec(
+        "initial learned gain on the encoder's keypoint logits; null: a plain spatial softmax", default=None, gt=0)
+    proprio_embed_dim: int = spec("width of the encoded proprioception", default=16, gt=0)
+    policy_hidden: tuple[int, ...] = spec("the two hidden widths of the target MLP pi (it has 3 layers)",
+                                          default=(256, 256), min_items=2, max_items=2, items_gt=0)
+    cond_dim: int = spec("width of the conditioning embedding alpha fed to the hypernetwork", default=128, gt=0)
+    blocks: int = spec("HyPoGen refinement blocks", default=8, gt=0)
+    width: int = spec("hidden width of each HyPoGen refinement block", default=64, gt=0)
+    rank: int = spec("rank r of each weight update A B^T HyPoGen's decoder writes", default=4, gt=0)
+    probe_rank: int = spec("rank p of the probes through which each HyPoGen block reads the weights", default=4, gt=0)
+    step_init: float = spec("initial step size eta_k of each HyPoGen block", default=0.01, gt=0)
+    gcbc_hidden: tuple[int, ...] = spec("hidden widths of the GCBC MLP (sized to a comparable parameter count)",
+                                        default=(768, 768, 768), min_items=1, items_gt=0)
+    hyperzero_rank: int = spec("rank of HyperZero's per-layer heads", default=8, gt=0)
+    hyperzero_width: int = spec("hidden width of HyperZero's per-layer heads", default=256, gt=0)
+    dynamics_hidden: int = spec("hidden width of the latent dynamics model Phi", default=256, gt=0)
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any]) -> "ModelConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = set(raw) - known
-        if unknown:
-            raise ConfigError(f"unknown model settings {sorted(unknown)}; settings are: {', '.join(sorted(known))}.")
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
-        return cls(**values)
+        """Build from a ``model`` section; a missing setting takes its default, anything else wrong raises one
+        :class:`ConfigError` naming the key."""
+        return parse(cls, dict(raw) if isinstance(raw, Mapping) else raw, what="model config",
+                     hint="see the model section of config/train/default.yaml", error=ConfigError)
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        """Plain values (lists, not tuples); :meth:`from_dict` reads them back."""
+        return to_plain(self)
