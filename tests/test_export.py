@@ -288,7 +288,8 @@ def test_unknown_variant(tmp_path):
     payload = torch.load(ckpt, weights_only=True)
     payload["config"]["model"]["variant"] = "transformer"
     torch.save(payload, ckpt)
-    _assert_refused(_cli(ckpt, tmp_path / "b"), tmp_path / "b", "unknown variant 'transformer'")
+    _assert_refused(_cli(ckpt, tmp_path / "b"), tmp_path / "b",
+                    "model.variant must be one of 'full', 'goal', 'gcbc', 'hyperzero', got 'transformer'")
 
 
 class _RunsCode:
