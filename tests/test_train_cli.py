@@ -216,6 +216,22 @@ def test_an_encoder_with_other_keypoint_settings_is_refused(tmp_path, demos, sou
     assert not (tmp_path / "x.pt").exists()
 
 
+@pytest.mark.parametrize("section,change,message", [
+    ("model", {"variant": "transformer"},
+     "model.variant must be one of 'full', 'goal', 'gcbc', 'hyperzero', got 'transformer'"),
+    ("model", {"policy_hidden": [32, 32, 32]}, "model.policy_hidden must hold at most 2 values, got 3"),
+    ("data", {"crop_px": [0, 0, 0, 16]}, "data.crop_px must be [top, left, height, width] with height and width at "
+                                         "least 1 px, got [0, 0, 0, 16]"),
+    ("data", {"valid_fraction": 1.0}, "data.valid_fraction must be below 1, got 1.0"),
+])
+def test_a_bad_data_or_model_setting_is_one_sentence_naming_its_key(tmp_path, demos, section, change, message):
+    bad = write_config(tmp_path / "bad.yaml", **{section: {**TINY_CONFIG[section], **change}})
+    proc = train("--data", demos, "--out", tmp_path / "x.pt", "--config", bad)
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith(f"error: config file {bad}: {message}; "), proc.stderr
+    assert not (tmp_path / "x.pt").exists()
+
+
 def test_privileged_weights_must_match_the_demos_privileged_state(tmp_path, demos):
     bad = write_config(tmp_path / "bad.yaml", losses={"privileged_weights": [1.0, 5.0]})
     proc = train("--data", demos, "--out", tmp_path / "x.pt", "--config", bad)
