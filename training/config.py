@@ -59,8 +59,8 @@ class StageConfig:
 class TrainConfig:
     """A training config, ``config/train/*.yaml``: every section and setting is optional (its default below).
 
-    The ``data`` and ``model`` sections are checked further by their own classes (positive sizes, known
-    variant, crop inside the frame); a client validating with the JSON Schema gets their types only."""
+    The ``data`` and ``model`` sections are schema classes too (``DataConfig``, ``ModelConfig``), so the JSON
+    Schema carries their limits as well."""
 
     data: DataConfig = spec("which obs keys hold what and how frames become samples", default=DataConfig())
     model: ModelConfig = spec("the policy variant and its sizes", default=ModelConfig())
