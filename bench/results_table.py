@@ -27,6 +27,7 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # "...eps" the same bundle exported again with the goal threshold chosen in closed loop (bench/epsilon_closed_loop.py);
 # "...s1" the same recipe with training seed 1 (the others: seed 0), "...18" with 18 instead of 12 policy epochs;
 # "...aug" the camera-augmented recipe (config/train/task_chunk8_sharp_aug.yaml), one encoder for the three variants.
+# "...armlimits" (docs/results/arm_limits/): a shipped bundle evaluated again with the arm-side limits on (d0).
 ORDER = ["goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
          "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
