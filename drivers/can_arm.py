@@ -28,7 +28,7 @@ from hypergoal.drivers.arm import ArmError, SentCommand
 from hypergoal.drivers.arm_config import ArmConfig, CanBus, require
 from hypergoal.drivers.camera import OpenCVCamera
 from hypergoal.drivers.remote import RemoteArm
-from hypergoal.drivers.zenoh_session import ZenohCamera, open_session, query
+from hypergoal.drivers.zenoh_session import ZenohCamera, close_quietly, open_session, query
 from hypergoal.wire import StateFlag, WireError, ZenohKeys
 
 #: how long a socketcand endpoint probe may take [s]
@@ -226,5 +226,5 @@ class CanArm(RemoteArm):
         if self._camera is not None:
             self._camera.close()
         if self._session is not None:
-            self._session.close()
+            close_quietly(self._session.close, "Zenoh session")
             self._session = None

@@ -25,7 +25,14 @@ from hypergoal.drivers.arm import ArmError, SentCommand
 from hypergoal.drivers.arm_config import ArmConfig, require
 from hypergoal.drivers.remote import RemoteArm
 from hypergoal.drivers.zenoh_ros2 import ArmStatePublisher, Ros2Node, open_ros2_session
-from hypergoal.drivers.zenoh_session import ZenohCamera, keys_folder, open_session, query, source_id
+from hypergoal.drivers.zenoh_session import (
+    ZenohCamera,
+    close_quietly,
+    keys_folder,
+    open_session,
+    query,
+    source_id,
+)
 from hypergoal.errors import UsageError
 from hypergoal.ros2 import Ros2Topics
 from hypergoal.wire import (
@@ -193,13 +200,13 @@ class ZenohArm(RemoteArm):
             self._camera.close()
         self._ros2_state = None
         for entity in reversed(self._declared):
-            entity.undeclare()
+            close_quietly(entity.undeclare, "Zenoh declaration")
         self._declared = []
         if self._ros2_node is not None:
             self._ros2_node.close()
-            self._ros2_session.close()
+            close_quietly(self._ros2_session.close, "ROS 2 Zenoh session")
             self._ros2_node = self._ros2_session = None
-        self._session.close()
+        close_quietly(self._session.close, "Zenoh session")
         self._session = self._cmd_pub = self._estop_pub = self.lease = None
         self._arm_alive = False
 

@@ -14,8 +14,10 @@ from __future__ import annotations
 import json
 import logging
 import secrets
+import threading
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import zenoh
@@ -42,6 +44,28 @@ ALL_KEYS = ("**", "@ros2_lv/**", "@/*/@ros2_lv/**")
 #: the ctl/* queries any peer with a certificate may make (``reset`` and ``lease`` are the host's)
 READ_QUERIES = ("info", "success", "stats")
 log = logging.getLogger("hypergoal.zenoh")
+
+#: how long closing a session may take before the runtime goes on without it [s]; on a cut link zenoh waits for
+#: its link timeouts (~10 s) before it returns
+SESSION_CLOSE_TIMEOUT_S = 1.0
+
+
+def close_quietly(close_call: Callable[[], Any], what: str, timeout_s: float = SESSION_CLOSE_TIMEOUT_S) -> None:
+    """Run ``close_call`` (a session's ``close`` or an entity's ``undeclare``) without letting a dead link turn
+    shutdown into a traceback or a long wait: a :class:`zenoh.ZError` is logged, and a close still running after
+    ``timeout_s`` is left to finish in the background (the process exit ends it)."""
+
+    def close() -> None:
+        try:
+            close_call()
+        except zenoh.ZError as err:
+            log.warning(f"closing the {what} failed ({err}); the link is probably down")
+
+    worker = threading.Thread(target=close, name=f"close {what}", daemon=True)
+    worker.start()
+    worker.join(timeout_s)
+    if worker.is_alive():
+        log.warning(f"the {what} did not close within {timeout_s:g} s (the link is probably down); going on without it")
 
 
 def arm_access_control(host: str) -> dict[str, Any]:
@@ -169,4 +193,4 @@ class ZenohCamera:
         return self._frame
 
     def close(self) -> None:
-        self._subscriber.undeclare()
+        close_quietly(self._subscriber.undeclare, "camera subscriber")

@@ -90,7 +90,11 @@ def load_robot(name_or_path: str | Path = "panda") -> RobotDescription:
     path = Path(name_or_path)
     if path.suffix not in (".yaml", ".yml"):
         path = config_path(f"robots/{name_or_path}.yaml")
-        if not path.exists() or not _is_description(path):
+        try:
+            found = path.is_file() and _is_description(path)
+        except OSError:  # a name no file system takes (too long, a NUL byte)
+            found = False
+        if not found:
             # config/robots/ also holds arm connection configs (driver: ...); only descriptions are robots here
             known = sorted(p.stem for p in config_path("robots").glob("*.yaml") if _is_description(p))
             raise ConfigError(f"no robot named {name_or_path!r}; robots are: {', '.join(known)}.")

@@ -196,7 +196,9 @@ class ControlLoop:
         cfg, arm, policy = self.cfg, self.arm, self.policy
         arm.wait_ready(cfg.ready_timeout_s)
         n = cfg.max_steps
-        compute_ms, lateness_ms, distances = np.zeros(n), np.zeros(n), np.zeros(n)
+        # filled now, not as the ticks come: np.zeros' pages count towards RSS only once written, which would look
+        # like a leak over a long run
+        compute_ms, lateness_ms, distances = np.full(n, 0.0), np.full(n, 0.0), np.full(n, 0.0)
         targets = np.zeros(arm.robot.n_joints)
         hold = np.zeros(arm.robot.n_joints)
         period_ns = int(round(1e9 / cfg.rate_hz))

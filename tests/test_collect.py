@@ -13,6 +13,7 @@ import pytest
 
 from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
+from tests.ctrl_c import ctrl_c_as_at_a_shell
 
 
 def cli(*args, **kw):
@@ -108,7 +109,7 @@ def test_ctrl_c_leaves_a_valid_file_or_nothing(tmp_path):
     out = tmp_path / "demos.hdf5"
     proc = subprocess.Popen([sys.executable, "-m", "hypergoal.sim_bridge.collect", "--task", "reach",
                              "--difficulty", "d0", "--episodes", "200", "--workers", "1", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_as_at_a_shell)
     deadline = time.monotonic() + 120
     partial = tmp_path / ".demos.hdf5.partial"
     while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 400_000):
@@ -153,6 +154,8 @@ def test_ctrl_c_during_a_write_waits_for_the_demo_to_be_whole():
     from hypergoal.sim_bridge.collect import _sigint_deferred
 
     finished = []
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:  # a suite started in the background ignores Ctrl-C
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     with pytest.raises(KeyboardInterrupt):
         with _sigint_deferred():
             os.kill(os.getpid(), signal.SIGINT)

@@ -19,6 +19,7 @@ from hypergoal.export.bundle import export_bundle
 from hypergoal.evaluation.evaluate import evaluate
 from hypergoal.runtime.loop import GoalCheck
 from hypergoal.runtime.policy import Policy
+from tests.ctrl_c import ctrl_c_as_at_a_shell
 from tests.export_fixtures import make_checkpoint
 
 #: the report fields that are timings, so differ from run to run
@@ -97,7 +98,8 @@ def test_ctrl_c_stops_the_workers_without_a_traceback(bundle, tmp_path):
     out = tmp_path / "r" / "report.json"
     proc = subprocess.Popen([sys.executable, "-m", "hypergoal.evaluation.evaluate", "--bundle", str(bundle), "--task",
                              "reach", "--difficulty", "d0", "--episodes", "40", "--max-steps", "100", "--workers",
-                             "2", "--out", str(out)], stderr=subprocess.PIPE, start_new_session=True)
+                             "2", "--out", str(out)], stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=ctrl_c_as_at_a_shell)
     seen, deadline = b"", time.monotonic() + 120
     while b" 2/40 " not in seen and time.monotonic() < deadline and proc.poll() is None:
         seen += os.read(proc.stderr.fileno(), 4096)  # the progress bar
