@@ -15,6 +15,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from hypergoal.manifest import GRAPH_IO  # graph role -> (input names, output names), the runtime binds them by name
 from hypergoal.training.models.policy import GoalPolicy
 from hypergoal.training.modules.hypernet import HyPoGen
 
@@ -114,15 +115,6 @@ class GcbcPolicyGraph(nn.Module):
         return self.gcbc(torch.cat([latent_prev, latent_current, latent_goal, proprio_embed_prev, proprio_embed], -1))
 
 
-#: graph role -> (input names, output names)
-GRAPH_IO = {
-    "encoder": (("image",), ("latent",)),
-    "proprio": (("proprio_norm",), ("proprio_embed",)),
-    "hypernet": (("latent_current", "latent_goal"), ("theta",)),
-    "hypernet_goal": (("latent_goal",), ("theta",)),
-    "policy": (("latent_prev", "latent_current", "latent_goal", "proprio_embed_prev", "proprio_embed"),
-               ("action_norm",)),
-}
 
 
 def build_graph(role: str, policy: GoalPolicy, *, crop_px=None, factor: int = 1) -> nn.Module:
