@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +13,10 @@ import numpy as np
 from hypergoal.config import config_path, load_yaml
 from hypergoal.errors import ConfigError
 from hypergoal.schema import Invalid, parse, spec
+
+
+#: what a joint name may be: it goes into messages, CSV headers and ROS 2 JointState names
+_JOINT_NAME = re.compile(r"[A-Za-z0-9_.\-]{1,64}")
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,8 @@ class RobotFile:
     """A robot description, ``config/robots/<name>.yaml`` with ``joint_names``: joints, limits and home pose."""
 
     name: str | None = spec("robot name (default: the file name)", default=None, pattern=r"[A-Za-z0-9_-]{1,64}")
-    joint_names: tuple[str, ...] = spec("joint names in command order", min_items=1, max_items=64)
+    joint_names: tuple[str, ...] = spec("joint names in command order (letters, digits, _ . -)", min_items=1,
+                                        max_items=64)
     joint_lower_rad: tuple[float, ...] = spec("lower joint limits [rad]")
     joint_upper_rad: tuple[float, ...] = spec("upper joint limits [rad]")
     joint_velocity_max_rad_s: tuple[float, ...] = spec("joint velocity limits [rad/s]", items_gt=0)
@@ -71,11 +78,14 @@ class RobotFile:
                     "joint_acceleration_max_rad_s2", "joint_jerk_max_rad_s3"):
             if getattr(self, key) is not None and len(getattr(self, key)) != n:
                 raise Invalid(key, f"has {len(getattr(self, key))} values for {n} joints; give one value per joint")
+        for name in self.joint_names:
+            if not _JOINT_NAME.fullmatch(name):
+                raise Invalid("joint_names", f"holds {name!r}; a joint name is 1-64 letters, digits, '_', '.' or '-'")
         for name, lo, hi, home in zip(self.joint_names, self.joint_lower_rad, self.joint_upper_rad, self.home_rad):
             if not lo < hi:
-                raise Invalid("joint_lower_rad", f"must be below joint_upper_rad for {name}, got {lo} >= {hi}")
+                raise Invalid("joint_lower_rad", f"must be below joint_upper_rad for {name!r}, got {lo} >= {hi}")
             if not lo <= home <= hi:
-                raise Invalid("home_rad", f"lies outside the joint limits for {name}; move it inside them")
+                raise Invalid("home_rad", f"lies outside the joint limits for {name!r}; move it inside them")
 
 
 def _is_description(path: Path) -> bool:
