@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 
 from hypergoal.formats.keys import FormatError
+from hypergoal.partial_file import open_partial
 
 IMAGE_GZIP_LEVEL = 4
 _DEMO_NAME = re.compile(r"demo_(\d+)")
@@ -107,16 +108,8 @@ class RobomimicWriter:
 
     def __init__(self, path: Path, env_args: str, *, force: bool = False):
         self.path = Path(path)
-        if self.path.is_dir():
-            raise FormatError(f"{self.path} is a folder; name an HDF5 file to write.")
-        if self.path.exists() and not force:
-            raise FormatError(f"{self.path} already exists; pass --force to overwrite it or choose another path.")
-        self.tmp_path = self.path.with_name(f".{self.path.name}.partial")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.file = h5py.File(self.tmp_path, "w")
-        except OSError as err:
-            raise FormatError(f"cannot write {self.path} ({err.strerror or err}); choose a writable path.") from err
+        self.tmp_path, self.file = open_partial(self.path, lambda p: h5py.File(p, "w"), force=force, option="OUT",
+                                                error=FormatError)
         self.data = self.file.create_group("data")
         self.data.attrs["env_args"] = env_args
         self.names: list[str] = []

@@ -18,7 +18,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from hypergoal.errors import HypergoalError
+from hypergoal.partial_file import open_partial
 from hypergoal.sim_bridge.episode import Episode
 
 IMAGE_KEY = "agentview_image"
@@ -31,16 +31,7 @@ class DemoWriter:
 
     def __init__(self, path: Path | str, env_args: dict[str, Any], *, force: bool = False, split_seed: int = 0):
         self.path = Path(path)
-        if self.path.is_dir():
-            raise HypergoalError(f"{self.path} is a folder; --out must name an HDF5 file.")
-        if self.path.exists() and not force:
-            raise HypergoalError(f"{self.path} already exists; pass --force to overwrite it or choose another --out.")
-        self.tmp_path = self.path.with_name(f".{self.path.name}.partial")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.file = h5py.File(self.tmp_path, "w")
-        except OSError as err:
-            raise HypergoalError(f"cannot write {self.path} ({err.strerror or err}); choose a writable --out.") from err
+        self.tmp_path, self.file = open_partial(self.path, lambda p: h5py.File(p, "w"), force=force, option="--out")
         self.data = self.file.create_group("data")
         self.data.attrs["env_args"] = json.dumps(env_args)
         self.split_seed = split_seed
