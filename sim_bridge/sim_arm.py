@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from hypergoal.config import SimConfig, load_sim_config
+from hypergoal.perturbations import CameraPerturbation, PhotometricDraw, degrade, draw_photometric
 from hypergoal.robot import RobotDescription, load_robot
 from hypergoal.sim_bridge import constants as C
 from hypergoal.sim_bridge.arm_limits import MotionLimiter
@@ -17,6 +18,7 @@ from hypergoal.sim_bridge.tasks import Scene, Task, check_difficulty, get_task
 #: physics time the scene settles at reset (objects come to rest, the arm reaches home) before the first frame
 RESET_SETTLE_S = 0.3
 #: second seed component of the camera perturbation stream, so it is independent of the scene drawn from ``seed``
+#: (the ``camera_rng_stream`` default; another stream gives another camera draw for the same scene)
 CAMERA_RNG_STREAM = 7919
 
 
@@ -31,21 +33,6 @@ class Observation:
     time_s: float
 
 
-@dataclass(frozen=True)
-class CameraPerturbation:
-    """Optional camera degradations for robustness evaluation (all off by default).
-
-    ``pixel_noise_std``: Gaussian noise on pixel values [0-255 units], drawn anew each frame; ``brightness``: each
-    episode's image gain is drawn from [1 - b, 1 + b]; ``pose_jitter_m`` [m] / ``pose_jitter_rad`` [rad]: bounds of
-    the per-episode camera offset (uniform per axis) and rotation (uniform per axis-angle component).
-    """
-
-    pixel_noise_std: float = 0.0
-    brightness: float = 0.0
-    pose_jitter_m: float = 0.0
-    pose_jitter_rad: float = 0.0
-
-
 class SimArm:
     """A position-controlled 7-DoF arm with a parallel gripper on a tabletop with one of the tasks.
 
@@ -55,10 +42,11 @@ class SimArm:
     """
 
     def __init__(self, *, sim_config: SimConfig | None = None, robot: RobotDescription | None = None,
-                 camera_perturbation: CameraPerturbation | None = None):
+                 camera_perturbation: CameraPerturbation | None = None, camera_rng_stream: int = CAMERA_RNG_STREAM):
         self.cfg = sim_config or load_sim_config()
         self.robot = robot or load_robot("panda")
         self.perturbation = camera_perturbation or CameraPerturbation()
+        self._camera_rng_stream = camera_rng_stream
         self.limiter = MotionLimiter(self.robot, self.cfg.substeps * self.cfg.sim_dt_s)
         # per task: model, data, renderer and the camera poses (cam_pos, cam_quat) as compiled, before any jitter
         self._models: dict[str, tuple[mujoco.MjModel, mujoco.MjData, mujoco.Renderer,
@@ -66,7 +54,7 @@ class SimArm:
         self.task: Task | None = None
         self.scene: Scene | None = None
         self._camera_rng = np.random.default_rng(0)
-        self._gain = 1.0
+        self._photometric = PhotometricDraw()
 
     # -- scene -------------------------------------------------------------------------------------------------
     def reset(self, task: str, difficulty: str, seed: int, *, render: bool = True) -> Observation:
@@ -105,9 +93,10 @@ class SimArm:
         return self.observe(render=render)
 
     def _set_camera(self, seed: int) -> None:
-        """Draw this episode's camera pose offset and image gain (no change with the default perturbation)."""
+        """Draw this episode's camera pose offset and photometric degradations (no change with the default
+        perturbation), from the stream (``seed``, ``camera_rng_stream``)."""
         p = self.perturbation
-        self._camera_rng = np.random.default_rng([seed, CAMERA_RNG_STREAM])
+        self._camera_rng = np.random.default_rng([seed, self._camera_rng_stream])
         cam = self.model.camera(self.cfg.camera.name).id
         pos0, quat0 = self._camera_home
         self.model.cam_pos[cam] = pos0[cam] + self._camera_rng.uniform(-p.pose_jitter_m, p.pose_jitter_m, 3)
@@ -118,7 +107,7 @@ class SimArm:
         quat = np.zeros(4)
         mujoco.mju_mulQuat(quat, dquat, quat0[cam])
         self.model.cam_quat[cam] = quat
-        self._gain = 1.0 + self._camera_rng.uniform(-p.brightness, p.brightness)
+        self._photometric = draw_photometric(p, self._camera_rng)
 
     # -- arm ---------------------------------------------------------------------------------------------------
     def _set_ctrl(self, joint_targets_rad: np.ndarray, gripper: float) -> None:
@@ -175,12 +164,8 @@ class SimArm:
         self._require_reset()
         self._renderer.update_scene(self.data, self.cfg.camera.name)
         image = self._renderer.render()
-        p = self.perturbation
-        if p.pixel_noise_std > 0 or p.brightness > 0:
-            noisy = image.astype(np.float32) * self._gain
-            if p.pixel_noise_std > 0:
-                noisy += self._camera_rng.normal(0.0, p.pixel_noise_std, image.shape)
-            image = np.clip(noisy, 0, 255).astype(np.uint8)
+        if self.perturbation.degrades_frames:  # the episode's draw, then this frame's noise and JPEG
+            image = degrade(image, self.perturbation, self._photometric, self._camera_rng)
         return image
 
     # -- privileged state ----------------------------------------------------------------------------------------
