@@ -242,6 +242,94 @@ class ControlSpec:
 
 
 @dataclass(frozen=True)
+class ChannelRange:
+    """A range of one per-channel frame statistic: ``low`` and ``high`` per colour channel (red, green, blue)."""
+
+    low: tuple[float, ...] = spec("lower end per channel", min_items=3, max_items=3, items_ge=0)
+    high: tuple[float, ...] = spec("upper end per channel", min_items=3, max_items=3, items_ge=0)
+
+    def check(self) -> None:
+        if any(not lo <= hi for lo, hi in zip(self.low, self.high)):
+            raise Invalid("low", f"must not exceed high in any channel, got {list(self.low)} > {list(self.high)}")
+
+
+@dataclass(frozen=True)
+class ValueRange:
+    """A range of one frame statistic."""
+
+    low: float = spec("lower end", ge=0)
+    high: float = spec("upper end", ge=0)
+
+    def check(self) -> None:
+        if not self.low <= self.high:
+            raise Invalid("low", f"must not exceed high, got {self.low:.4g} > {self.high:.4g}")
+
+
+@dataclass(frozen=True)
+class FrameStatRanges:
+    """Ranges of the frame statistics of ``hypergoal.frame_stats`` (each frame at the camera's resolution)."""
+
+    channel_mean: ChannelRange = spec("mean of each channel [0-255 units]")
+    channel_std: ChannelRange = spec("spread (standard deviation) of each channel [0-255 units]; low > 0")
+    sharpness: ValueRange = spec("variance of the Laplacian of the grey image [(0-255 units)^2]; low > 0")
+    saturated_fraction: ValueRange = spec("share of grey pixels >= 250 [0-1]")
+
+    def check(self) -> None:
+        if any(v > 255 for v in (*self.channel_mean.low, *self.channel_mean.high)):
+            raise Invalid("channel_mean", "must lie within 0-255")
+        if not min(self.channel_std.low) > 0:
+            raise Invalid("channel_std", f"must have a positive low in every channel (a frame with no spread is "
+                                         f"blank), got {list(self.channel_std.low)}")
+        if not self.sharpness.low > 0:
+            raise Invalid("sharpness", f"must have a positive low, got {self.sharpness.low}")
+        if self.saturated_fraction.high > 1:
+            raise Invalid("saturated_fraction", f"must have a high of at most 1, got {self.saturated_fraction.high}")
+
+
+@dataclass(frozen=True)
+class CameraAugmentation:
+    """The photometric augmentation of the training frames the accepted range was widened by."""
+
+    brightness: float = spec("image gain drawn from 1 +- this", ge=0, lt=1)
+    contrast: float = spec("contrast around the mean drawn from 1 +- this", ge=0, lt=1)
+    pixel_noise_std: float = spec("Gaussian pixel noise [0-255 units]", ge=0, lt=255)
+
+
+@dataclass(frozen=True)
+class FrameChange:
+    """How consecutive frames of the camera the statistics came from differ."""
+
+    mean_abs_median: float = spec("median of the mean absolute difference of consecutive frames [0-255 units]", ge=0)
+    mean_abs_p99: float = spec("99th percentile of the same [0-255 units]", ge=0)
+    identical_fraction: float = spec("share of consecutive frames with the same bytes", ge=0, le=1)
+    identical_run_max_frames: int = spec("longest run of frames with the same bytes [frames]", ge=1)
+
+
+@dataclass(frozen=True)
+class CameraStats:
+    """Statistics of the frames the model was trained on (``hypergoal.frame_stats``), which the runtime's camera
+    health monitor compares the live camera with: the range seen (the ``percentiles`` of each statistic over
+    ``frames`` frames) and the range accepted (the range seen widened by the training's photometric
+    ``augmentation``)."""
+
+    source: str = spec("which frames the statistics came from, in words")
+    frames: int = spec("frames measured", ge=2)
+    height_px: int = spec("frame height [px] (the camera's resolution)", ge=1, le=IMAGE_SIDE_MAX_PX)
+    width_px: int = spec("frame width [px]", ge=1, le=IMAGE_SIDE_MAX_PX)
+    percentiles: tuple[float, ...] = spec("the percentiles of each statistic that make the range seen",
+                                          min_items=2, max_items=2, items_ge=0)
+    seen: FrameStatRanges = spec("range of each statistic over the frames")
+    augmentation: CameraAugmentation = spec("the training augmentation the accepted range allows for")
+    accepted: FrameStatRanges = spec("the range seen widened by the augmentation")
+    frame_change: FrameChange = spec("frame-to-frame change of that camera")
+
+    def check(self) -> None:
+        lo, hi = self.percentiles
+        if not 0 <= lo < hi <= 100:
+            raise Invalid("percentiles", f"must be (low, high) with 0 <= low < high <= 100, got {[lo, hi]}")
+
+
+@dataclass(frozen=True)
 class ManifestDoc:
     """``manifest.yaml`` of a hypergoal bundle."""
 
@@ -265,6 +353,8 @@ class ManifestDoc:
     robot: RobotSpec = spec("the arm the bundle was exported for")
     control: ControlSpec = spec("control loop")
     parity: Any = spec("export parity report (torch vs onnxruntime)", default=None)
+    camera: CameraStats | None = spec("statistics of the training frames for the camera health monitor; absent in "
+                                      "bundles exported before it", default=None)
 
     def check(self) -> None:
         if self.conditioning != CONDITIONING[self.variant]:

@@ -1,0 +1,161 @@
+"""Statistics of camera frames: one definition of each, shared by the exporter (which records them in the bundle's
+manifest) and the runtime's camera health monitor (which measures the live camera with them). Numpy + OpenCV.
+
+Every statistic is of one (H, W, 3) uint8 HWC RGB frame at the camera's resolution (before any crop or resize):
+
+- ``channel_mean`` (3,): mean of each colour channel [0-255 units];
+- ``channel_std`` (3,): spread (standard deviation) of each colour channel [0-255 units];
+- ``sharpness``: variance of the Laplacian (3x3 kernel 0 1 0 / 1 -4 1 / 0 1 0) of the grey image
+  (ITU-R 601 luma, OpenCV's RGB2GRAY) [(0-255 units)^2]; blur lowers it, pixel noise raises it;
+- ``saturated_fraction``: share of grey pixels at or above :data:`SATURATED_GREY` [0-1];
+
+and of two consecutive frames: ``frame_change``, the mean absolute difference of their bytes [0-255 units].
+
+:func:`summarise` turns the statistics of many frames (training or held-out frames) into the manifest's ``camera``
+section: the range seen (the 1st-99th percentile of each statistic over the frames), the range accepted (the range
+seen widened by the photometric augmentation the model was trained with, :func:`widen`), and the frame-to-frame
+change typical of that camera.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterable, Sequence
+
+import cv2
+import numpy as np
+
+__all__ = ["CHANNELS", "FrameMeter", "SATURATED_GREY", "STATISTICS", "frame_change", "summarise", "widen"]
+
+#: colour channel names, in the frame's channel order
+CHANNELS = ("red", "green", "blue")
+#: a grey value at or above this counts as saturated (blown out) [0-255 units]
+SATURATED_GREY = 250
+#: the statistics of one frame, in the order of :meth:`FrameMeter.measure`'s vector, and their widths
+STATISTICS = (("channel_mean", 3), ("channel_std", 3), ("sharpness", 1), ("saturated_fraction", 1))
+#: the percentiles of each statistic over the frames that make the range seen
+RANGE_PERCENTILES = (1.0, 99.0)
+_WIDTH = sum(n for _, n in STATISTICS)
+
+
+class FrameMeter:
+    """Measures frames of one size without allocating a frame-sized array per call (the grey image, its
+    Laplacian and the saturation mask live in buffers made on the first frame, or again when the size changes)."""
+
+    def __init__(self) -> None:
+        self._shape: tuple[int, ...] | None = None
+        self._grey = self._laplacian = self._mask = np.zeros((0, 0))
+
+    def _buffers(self, shape: tuple[int, ...]) -> None:
+        if shape != self._shape:
+            self._grey = np.empty(shape[:2], np.uint8)
+            self._mask = np.empty(shape[:2], np.uint8)
+            self._laplacian = np.empty(shape[:2], np.float32)
+            self._shape = shape
+
+    def measure(self, image: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The statistics of ``image`` (H, W, 3) uint8 RGB as one float64 vector (8,): channel_mean (3),
+        channel_std (3), sharpness, saturated_fraction (see the module docstring); written into ``out`` when
+        given."""
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise ValueError(f"a frame must be (H, W, 3) uint8 RGB, got {image.shape} {image.dtype}")
+        self._buffers(image.shape)
+        out = np.empty(_WIDTH) if out is None else out
+        mean, std = cv2.meanStdDev(image)
+        out[0:3], out[3:6] = mean[:, 0], std[:, 0]
+        cv2.cvtColor(image, cv2.COLOR_RGB2GRAY, dst=self._grey)
+        cv2.Laplacian(self._grey, cv2.CV_32F, dst=self._laplacian, ksize=1)
+        out[6] = float(cv2.meanStdDev(self._laplacian)[1][0, 0]) ** 2
+        cv2.threshold(self._grey, SATURATED_GREY - 1, 1, cv2.THRESH_BINARY, dst=self._mask)
+        out[7] = cv2.countNonZero(self._mask) / self._mask.size
+        return out
+
+
+def frame_change(previous: np.ndarray, image: np.ndarray) -> float:
+    """Mean absolute difference of two frames' bytes [0-255 units]; 0 for identical frames."""
+    return float(cv2.norm(previous, image, cv2.NORM_L1)) / image.size
+
+
+def frame_digest(image: np.ndarray) -> int:
+    """CRC-32 of the frame's bytes: two frames with the same digest are, in practice, the same bytes."""
+    return zlib.crc32(np.ascontiguousarray(image).data)
+
+
+def _ranges(values: np.ndarray) -> dict:
+    """Per statistic, the range seen: {name: {low, high}} from the frames' statistics ``values`` (N, 8)."""
+    lo, hi = np.percentile(values, RANGE_PERCENTILES, axis=0)
+    ranges, k = {}, 0
+    for name, width in STATISTICS:
+        low, high = lo[k:k + width], hi[k:k + width]
+        ranges[name] = ({"low": [float(v) for v in low], "high": [float(v) for v in high]} if width > 1
+                        else {"low": float(low[0]), "high": float(high[0])})
+        k += width
+    return ranges
+
+
+def widen(seen: dict, *, brightness: float = 0.0, contrast: float = 0.0, pixel_noise_std: float = 0.0) -> dict:
+    """The range accepted: the range ``seen`` (as :func:`summarise` writes it) widened by the training
+    augmentation, in its own terms. A gain drawn from 1 +- ``brightness`` scales the channel means and spreads by
+    that factor and the sharpness by its square; a contrast change of +- ``contrast`` around the mean scales the
+    spreads by 1 +- contrast and the sharpness by its square; Gaussian pixel noise of ``pixel_noise_std`` adds its
+    variance to each channel's spread and 20 x the grey image's noise variance to the sharpness (the Laplacian
+    kernel's squared weights sum to 20). Means stay within 0-255; the saturated fraction is not widened."""
+    gain_lo, gain_hi = 1.0 - brightness, 1.0 + brightness
+    spread_lo, spread_hi = gain_lo * (1.0 - contrast), gain_hi * (1.0 + contrast)
+    grey_noise_var = pixel_noise_std ** 2 * float(np.sum(np.square([0.299, 0.587, 0.114])))
+    mean, std, sharp = seen["channel_mean"], seen["channel_std"], seen["sharpness"]
+    return {
+        "channel_mean": {"low": [v * gain_lo for v in mean["low"]],
+                         "high": [min(v * gain_hi, 255.0) for v in mean["high"]]},
+        "channel_std": {"low": [v * spread_lo for v in std["low"]],
+                        "high": [float(np.hypot(v * spread_hi, pixel_noise_std)) for v in std["high"]]},
+        "sharpness": {"low": sharp["low"] * spread_lo ** 2,
+                      "high": sharp["high"] * spread_hi ** 2 + 20.0 * grey_noise_var},
+        "saturated_fraction": dict(seen["saturated_fraction"]),
+    }
+
+
+def _identical_runs(digests: Sequence[int]) -> int:
+    """The longest run of consecutive frames with the same bytes, in frames (1 when no two neighbours match)."""
+    longest = run = 1
+    for a, b in zip(digests, digests[1:]):
+        run = run + 1 if a == b else 1
+        longest = max(longest, run)
+    return longest
+
+
+def summarise(episodes: Iterable[np.ndarray], *, source: str, brightness: float = 0.0, contrast: float = 0.0,
+              pixel_noise_std: float = 0.0) -> dict:
+    """The manifest's ``camera`` section from ``episodes``, each a (T, H, W, 3) uint8 sequence of consecutive
+    frames of one camera (a demo): the statistics of every frame, their range seen and accepted (:func:`widen`
+    with the training augmentation's amounts), and the frame-to-frame change within episodes. ``source`` says in
+    words which frames they were. Raises ValueError with fewer than two frames in all."""
+    meter, values, changes, runs, shape = FrameMeter(), [], [], [], None
+    for frames in episodes:
+        frames = np.asarray(frames)
+        if len(frames) == 0:
+            continue
+        if shape is not None and frames.shape[1:] != shape:
+            raise ValueError(f"the frames differ in size ({shape} and {frames.shape[1:]}); give one camera's frames")
+        shape = frames.shape[1:]
+        values.extend(meter.measure(frame) for frame in frames)
+        changes.extend(frame_change(a, b) for a, b in zip(frames, frames[1:]))
+        runs.append(_identical_runs([frame_digest(f) for f in frames]))
+    if len(values) < 2 or not changes:
+        raise ValueError("the camera statistics need at least two consecutive frames")
+    seen = _ranges(np.asarray(values))
+    changes_arr = np.asarray(changes)
+    return {
+        "source": source,
+        "frames": len(values),
+        "height_px": int(shape[0]), "width_px": int(shape[1]),
+        "percentiles": list(RANGE_PERCENTILES),
+        "seen": seen,
+        "augmentation": {"brightness": float(brightness), "contrast": float(contrast),
+                         "pixel_noise_std": float(pixel_noise_std)},
+        "accepted": widen(seen, brightness=brightness, contrast=contrast, pixel_noise_std=pixel_noise_std),
+        "frame_change": {"mean_abs_median": float(np.median(changes_arr)),
+                         "mean_abs_p99": float(np.percentile(changes_arr, 99)),
+                         "identical_fraction": float(np.mean(changes_arr == 0)),
+                         "identical_run_max_frames": int(max(runs))},
+    }
