@@ -10,6 +10,7 @@ field; ``docs/schemas/manifest.schema.json`` is the same schema for other langua
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -271,7 +272,8 @@ class FrameStatRanges:
 
     channel_mean: ChannelRange = spec("mean of each channel [0-255 units]")
     channel_std: ChannelRange = spec("spread (standard deviation) of each channel [0-255 units]; low > 0")
-    sharpness: ValueRange = spec("variance of the Laplacian of the grey image [(0-255 units)^2]; low > 0")
+    sharpness: ValueRange = spec("variance of the Laplacian of the grey image over the squared mean grey level "
+                                 "[dimensionless]; low > 0")
     saturated_fraction: ValueRange = spec("share of grey pixels >= 250 [0-1]")
 
     def check(self) -> None:
@@ -392,6 +394,9 @@ class Manifest:
     doc: ManifestDoc
     raw: dict[str, Any]
     folder: Path
+    #: file name -> sha256 of the verified digest list (None when read with ``verify=False``): whoever opens a
+    #: bundle file checks the bytes it reads against this, so a file swapped after the check is never used
+    digests: dict[str, str] | None = None
 
     @property
     def variant(self) -> str:
@@ -508,12 +513,18 @@ def write_manifest(folder: Path, content: dict[str, Any], *, sign_key: Path | No
     return path
 
 
-def _load_yaml(path: Path) -> Any:
-    if path.stat().st_size > MANIFEST_MAX_BYTES:
+def _load_yaml(path: Path, sha256: str | None = None) -> Any:
+    """The parsed YAML of ``path``; with ``sha256``, of bytes read once and checked against it first."""
+    with open(path, "rb") as f:
+        data = f.read(MANIFEST_MAX_BYTES + 1)
+    if len(data) > MANIFEST_MAX_BYTES:
         raise BundleError(f"{path} is larger than {MANIFEST_MAX_BYTES >> 20} MiB, far more than a manifest; "
                           f"{_UPGRADE}.")
+    if sha256 is not None and hashlib.sha256(data).hexdigest() != sha256:
+        raise BundleError(f"{path} does not match the sha256 in {DIGESTS_NAME} (changed while it was being read); "
+                          f"copy the bundle again or re-export it.")
     try:
-        return yaml.safe_load(path.read_text())
+        return yaml.safe_load(data.decode("utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise BundleError(f"{path} is not readable YAML ({type(err).__name__}); {_UPGRADE}.") from None
     except RecursionError:
@@ -534,17 +545,18 @@ def read_manifest(folder: Path | str, *, verify: bool = True, trusted_key: Path 
         raise BundleError(f"no bundle folder at {folder}; give the folder hypergoal-export wrote.")
     if path.is_symlink() or not path.is_file():
         raise BundleError(f"{folder} has no {MANIFEST_NAME}; give the folder hypergoal-export wrote.")
+    digests = None
     if verify or trusted_key is not None:
         if not (folder / DIGESTS_NAME).is_file():  # say what the folder is: another file, or a version-1 bundle
             _check_format(_load_yaml(path), str(path))
         digests = verify_folder(folder, None if trusted_key is None else Path(trusted_key))
         if MANIFEST_NAME not in digests:
             raise BundleError(f"the digest list of {folder} does not cover {MANIFEST_NAME}; {_UPGRADE}.")
-    raw = _load_yaml(path)
+    raw = _load_yaml(path, None if digests is None else digests[MANIFEST_NAME])  # parses the bytes it checked
     doc = validate_manifest(raw, str(path))
     for role, graph in doc.graphs.items():
         file = folder / graph.file
         if file.is_symlink() or not file.is_file():
             raise BundleError(f"the bundle {folder} lacks its {role} graph {graph.file}; copy the whole folder or "
                               f"{_UPGRADE}.")
-    return Manifest(doc, raw, folder)
+    return Manifest(doc, raw, folder, digests)

@@ -20,7 +20,7 @@ import onnxruntime as ort
 
 from hypergoal.manifest import BundleError, Manifest, check_arm_fits, check_arm_info, read_manifest
 from hypergoal.robot import RobotDescription
-from hypergoal.runtime.sessions import DEFAULT_THREADS, open_session
+from hypergoal.runtime.sessions import DEFAULT_THREADS, open_graph
 from hypergoal.runtime.target_mlp import TargetMLP
 
 
@@ -76,14 +76,14 @@ class Policy:
         self._z_prev, self._z_goal = f32(1, z_dim), f32(1, z_dim)
         self._s_norm, self._p = f32(1, s_dim), f32(1, e_dim)
         self._p_prev = f32(1, e_dim)
-        self._encoder = _Graph(open_session(manifest.graph_path("encoder"), threads, batch=1),
+        self._encoder = _Graph(open_graph(manifest, "encoder", threads, batch=1),
                                {"image": self._image}, {"latent": self._z})
-        self._proprio = _Graph(open_session(manifest.graph_path("proprio"), threads, batch=1),
+        self._proprio = _Graph(open_graph(manifest, "proprio", threads, batch=1),
                                {"proprio_norm": self._s_norm}, {"proprio_embed": self._p})
         out_dim = self.chunk * self.action_dim
         if self.conditioning == "none":
             self._action_norm = f32(1, out_dim)
-            self._head = _Graph(open_session(manifest.graph_path("policy"), threads, batch=1),
+            self._head = _Graph(open_graph(manifest, "policy", threads, batch=1),
                                 {"latent_prev": self._z_prev, "latent_current": self._z, "latent_goal": self._z_goal,
                                  "proprio_embed_prev": self._p_prev, "proprio_embed": self._p},
                                 {"action_norm": self._action_norm})
@@ -98,10 +98,10 @@ class Policy:
             z, e = z_dim, e_dim
             self._x_parts = (self._x[:z], self._x[z:2 * z], self._x[2 * z:2 * z + e], self._x[2 * z + e:])
             if self.conditioning == "per_step":
-                self._head = _Graph(open_session(manifest.graph_path("hypernet"), threads, batch=1),
+                self._head = _Graph(open_graph(manifest, "hypernet", threads, batch=1),
                                     {"latent_current": self._z, "latent_goal": self._z_goal}, {"theta": self._theta})
             else:
-                self._head = _Graph(open_session(manifest.graph_path("hypernet_goal"), threads, batch=1),
+                self._head = _Graph(open_graph(manifest, "hypernet_goal", threads, batch=1),
                                     {"latent_goal": self._z_goal}, {"theta": self._theta})
         # temporal ensembling: predictions made at the last `chunk` ticks, row r = tick (tick mod chunk)
         self._pending = f32(self.chunk, self.chunk, self.action_dim)

@@ -259,3 +259,95 @@ def test_without_cryptography_trust_says_which_extra_to_install(rig, monkeypatch
                                           r"'hypergoal\[trust\]'\.$"):
         read_manifest(rig["signed"], trusted_key=rig["keys"]["ours"][1])
     assert read_manifest(rig["signed"]).variant == "gcbc"  # digests alone need nothing beyond the base install
+
+
+# -- a file swapped between its digest check and its use ---------------------------------------------------------
+def _record_loads(monkeypatch) -> list:
+    """What onnxruntime is handed, in order (the real InferenceSession still loads it)."""
+    import hypergoal.runtime.sessions as sessions
+
+    loads, real = [], sessions.ort.InferenceSession
+
+    def recording(model, *args, **kwargs):
+        loads.append(model)
+        return real(model, *args, **kwargs)
+
+    monkeypatch.setattr(sessions.ort, "InferenceSession", recording)
+    return loads
+
+
+def test_a_graph_swapped_after_the_bundle_was_verified_is_never_loaded(rig, tmp_path, monkeypatch):
+    """The bundle is verified (every sha256), then policy.onnx is replaced by another valid graph (the shipped
+    drawer bundle's) before the policy opens its sessions: it is refused in one sentence and onnxruntime never
+    receives the replacement; the graphs it did load are the verified bytes, never a path."""
+    from hypergoal.runtime.goal import default_bundle
+    from hypergoal.runtime.policy import Policy
+
+    copy = _copy(rig["unsigned"], tmp_path)
+    manifest = read_manifest(copy)
+    stranger = (default_bundle("drawer") / "policy.onnx").read_bytes()
+    assert stranger != (copy / "policy.onnx").read_bytes()
+    (copy / "policy.onnx").write_bytes(stranger)
+    loads = _record_loads(monkeypatch)
+    with pytest.raises(BundleError, match=r"policy\.onnx does not match the sha256 in SHA256SUMS \(changed since "
+                                          r"the bundle was verified\)"):
+        Policy(manifest)
+    assert loads == [(copy / "encoder.onnx").read_bytes(), (copy / "proprio.onnx").read_bytes()]
+    assert stranger not in loads
+
+
+def test_a_graph_swapped_after_it_was_read_changes_nothing(rig, tmp_path, monkeypatch):
+    """The swap comes after the bytes were read and checked, before onnxruntime parses them: the session is built
+    from the checked bytes, so the policy acts exactly as the pristine bundle's does."""
+    import hypergoal.runtime.sessions as sessions
+    from hypergoal.runtime.goal import default_bundle
+    from hypergoal.runtime.policy import Policy
+
+    copy = _copy(rig["unsigned"], tmp_path)
+    pristine = Policy.from_bundle(rig["unsigned"])
+    stranger = (default_bundle("drawer") / "policy.onnx").read_bytes()
+    real_read = sessions.read_graph
+
+    def read_then_swap(path, sha256=None):
+        data = real_read(path, sha256)
+        Path(path).write_bytes(stranger)  # too late: the bytes are in hand
+        return data
+
+    monkeypatch.setattr(sessions, "read_graph", read_then_swap)
+    loads = _record_loads(monkeypatch)
+    policy = Policy.from_bundle(copy)
+    assert len(loads) == 3 and all(isinstance(model, bytes) for model in loads) and stranger not in loads
+    assert (copy / "policy.onnx").read_bytes() == stranger  # the file on disk was swapped
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    goal, frame = (rng.integers(0, 256, pristine.image_shape, dtype=np.uint8) for _ in range(2))
+    joints = np.linspace(-0.5, 0.5, 7)
+    outs = []
+    for p in (pristine, policy):
+        p.set_goal(goal)
+        outs.append(p.step(frame, joints, 0.5))
+    assert np.array_equal(outs[0].joint_targets_rad, outs[1].joint_targets_rad)
+    assert outs[0].goal_distance == outs[1].goal_distance
+
+
+def test_a_manifest_swapped_after_its_digest_check_is_refused(rig, tmp_path, monkeypatch):
+    """manifest.yaml is replaced by an edited one (hold_ticks 0 -> goal after one step) right after the digest
+    list was checked: the manifest is parsed from bytes checked against its digest, so the edit is refused."""
+    import hypergoal.manifest as manifest_module
+
+    copy = _copy(rig["unsigned"], tmp_path)
+    path = copy / "manifest.yaml"
+    edited = path.read_text().replace("hold_ticks: 3", "hold_ticks: 1")
+    assert edited != path.read_text()
+    real_verify = manifest_module.verify_folder
+
+    def verify_then_swap(folder, trusted_key=None):
+        digests = real_verify(folder, trusted_key)
+        path.write_text(edited)
+        return digests
+
+    monkeypatch.setattr(manifest_module, "verify_folder", verify_then_swap)
+    with pytest.raises(BundleError, match=r"manifest\.yaml does not match the sha256 in SHA256SUMS \(changed while "
+                                          r"it was being read\)"):
+        read_manifest(copy)
