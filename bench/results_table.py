@@ -4,7 +4,9 @@
 
 Reads <root>/**/<task>_<variant>_<d>.json (the reports bench/table_task.sh keeps in docs/results, committed) and
 <root>/**/<task>_<variant>_<d>/report.json (hypergoal-eval's --out folders); a cell found twice takes the later root.
-Reports of a --perturb run (docs/results/camera/) fill a robustness column of their own, e.g. "d0, camera".
+Reports of a --perturb run (docs/results/camera/, docs/results/camera-strong/, ...) fill a robustness column of their
+own, named after the difficulty and the perturbation: "d0, camera" (the standard level), "d0, camera:strong", and with
+--perturb-goal "d0, camera:strong, goal camera".
 
 One row per (task, variant): success rate per difficulty, then auto-success, detection accuracy, recall and
 precision pooled over the unperturbed difficulties, and the per-step compute median.
@@ -66,6 +68,14 @@ NAMES = {"goalaug": "**Hyper-GoalNet G, camera-augmented recipe** (task_chunk8_s
          "gcbccam": "GCBC, own encoder pretrained with photometric augmentation (task_chunk8_camera.yaml)"}
 
 
+def column(report: dict) -> str:
+    """The table column of a report: its difficulty, then its --perturb and --perturb-goal when not none (a
+    report without those keys ran unperturbed)."""
+    live, goal = report.get("perturb", "none"), report.get("perturb_goal", "none")
+    return ", ".join([report["difficulty"]] + ([live] if live != "none" else []) +
+                     ([f"goal {goal}"] if goal != "none" else []))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--root", action="append", help="folder of reports (repeatable; default docs/results)")
@@ -76,8 +86,7 @@ def main() -> None:
             r = json.loads(path.read_text())
             name = path.stem if path.name != "report.json" else path.parent.name
             variant = name[len(r["task"]) + 1:].rsplit("_", 1)[0]
-            perturb = r.get("perturb", "none")
-            cells[(r["task"], variant)][r["difficulty"] if perturb == "none" else f"{r['difficulty']}, {perturb}"] = r
+            cells[(r["task"], variant)][column(r)] = r
     columns = ["d0", "d1", "d2", *sorted({c for by_d in cells.values() for c in by_d if "," in c})]
     print(f"| task | model | {' | '.join(columns)} | auto success | detection acc. | detection recall | "
           f"detection precision | step ms |")

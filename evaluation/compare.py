@@ -17,7 +17,8 @@ Z_95 = 1.959964  # two-sided 95 % quantile of the standard normal
 
 
 class ReportMismatch(HypergoalError):
-    """Two reports that cannot be paired: other task, difficulty, seeds or perturbation."""
+    """Two reports that cannot be paired: other task, difficulty, seeds or perturbation (of the camera or the goal
+    image)."""
 
 
 def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
@@ -85,9 +86,11 @@ def pair_reports(a: dict, b: dict) -> Paired:
         if a[key] != b[key]:
             raise ReportMismatch(f"the reports are of a different {key} ({a[key]} and {b[key]}); compare reports "
                                  f"of one {key}.")
-    if a.get("perturb", "none") != b.get("perturb", "none"):
-        raise ReportMismatch(f"the reports ran with different --perturb ({a.get('perturb', 'none')} and "
-                             f"{b.get('perturb', 'none')}); compare reports run alike.")
+    for option in ("perturb", "perturb_goal"):  # absent in a report: none
+        if a.get(option, "none") != b.get(option, "none"):
+            flag = "--" + option.replace("_", "-")
+            raise ReportMismatch(f"the reports ran with different {flag} ({a.get(option, 'none')} and "
+                                 f"{b.get(option, 'none')}); compare reports run alike.")
     ok_a = {r["seed"]: bool(r["env_success"]) for r in a["rollouts"]}
     ok_b = {r["seed"]: bool(r["env_success"]) for r in b["rollouts"]}
     if ok_a.keys() != ok_b.keys():

@@ -1,8 +1,8 @@
 """hypergoal-eval: closed-loop success of a bundle, through the same Policy and control loop as hypergoal-run.
 
     hypergoal-eval [--bundle DIR] --task T --difficulty D --episodes N --seed S
-                   [--variant full|goal|hyperzero|gcbc] [--workers N] [--ray ADDRESS] [--rerun DIR]
-                   --out report.json
+                   [--variant full|goal|hyperzero|gcbc] [--perturb SPEC] [--perturb-goal SPEC]
+                   [--workers N] [--ray ADDRESS] [--rerun DIR] --out report.json
 
 For each seed S, S+1, ...: the goal image is the scripted expert's final frame of that scene (what
 `hypergoal-sim goal` writes), then the policy runs from the reset on the in-process simulated arm until its own
@@ -12,13 +12,15 @@ and how far the TCP and the task's objects ended from the goal scene's (simulato
 Written next to report.json: report.md (a table), success.png (bars) and goal_distance.png (latent distance over
 time of the first rollouts). `--workers N` spreads the rollouts over N processes, `--ray ADDRESS` over a Ray
 cluster; the report is the same either way. `--rerun DIR` writes each rollout as a Rerun recording
-(DIR/<task>_<difficulty>_seed<S>.rrd, docs/rerun.md). The exit codes are listed by --help.
+(DIR/<task>_<difficulty>_seed<S>.rrd, docs/rerun.md). `--perturb SPEC` degrades the policy's camera (`camera` is
+the `standard` level of config/eval/perturbations.yaml, `camera:strong` another level, `blur:strong` or
+`brightness:0.3,noise:8` single degradations; hypergoal.perturbations), `--perturb-goal SPEC` the goal image, with
+a draw of its own per rollout. The exit codes are listed by --help.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
 import json
 import sys
 import time
@@ -33,6 +35,8 @@ from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAG
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
+from hypergoal.perturbations import (NO_PERTURB, CameraPerturbation, Perturb, degrade, draw_photometric,
+                                     parse_perturb)
 from hypergoal.evaluation.compare import wilson_interval
 from hypergoal.runtime.goal import check_variant, default_bundle
 from hypergoal.runtime.loop import ControlLoop, GoalCheck, LoopConfig
@@ -40,8 +44,18 @@ from hypergoal.runtime.plot import plot_distance
 from hypergoal.runtime.policy import Policy
 
 PLOTTED_ROLLOUTS = 6
-#: --perturb camera: pixel noise [0-255], brightness gain +-, camera offset [m] and rotation [rad] per episode
-CAMERA_PERTURBATION = {"pixel_noise_std": 4.0, "brightness": 0.15, "pose_jitter_m": 0.01, "pose_jitter_rad": 0.02}
+#: second seed components of a perturbed goal image's streams (the goal scene's camera pose; its photometric draw
+#: and noise), so the goal's draw is independent of the live camera's (sim_arm.CAMERA_RNG_STREAM) for the same seed
+GOAL_CAMERA_RNG_STREAM = 7927
+GOAL_PHOTO_RNG_STREAM = 7933
+
+
+#: the --perturb help of hypergoal-eval and hypergoal-grid
+PERTURB_HELP = ("the policy's camera degraded: none; camera (the standard level of config/eval/perturbations.yaml: "
+                "brightness, pixel noise, camera pose); camera:LEVEL (mild, standard, strong); or single "
+                "degradations NAME:VALUE joined by commas, NAME one of brightness, contrast, white_balance, blur, "
+                "jpeg, noise, pose and VALUE a level name (blur:strong) or a value (brightness:0.3, blur:0.5-1.5, "
+                "jpeg:30-90, noise:8, pose:0.01/0.02)")
 
 
 @dataclass(frozen=True)
@@ -59,6 +73,14 @@ class Rollout:
     final_keypoint_from_goal_m: float | None = None
     #: with ``evaluate(trace_success=True)``: the simulator's success signal after each tick's command, (steps,) bool
     success_trace: np.ndarray | None = None
+
+
+def perturbed_goal(goal_image: np.ndarray, perturbation: CameraPerturbation, seed: int) -> np.ndarray:
+    """The goal image (H, W, 3) uint8 as a camera perturbed so photographs it in the rollout of ``seed``: its own
+    photometric draw, noise and JPEG from the stream (``seed``, GOAL_PHOTO_RNG_STREAM); the pose jitter is the
+    goal simulator's."""
+    rng = np.random.default_rng([seed, GOAL_PHOTO_RNG_STREAM])
+    return degrade(goal_image, perturbation, draw_photometric(perturbation, rng), rng)
 
 
 def rerun_path(folder: Path | str, task: str, difficulty: str, seed: int) -> Path:
@@ -86,11 +108,13 @@ def goal_stop_tick(distances: np.ndarray, epsilon: float, hold_ticks: int) -> in
 
 
 def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, max_steps: int | None = None,
-             camera_perturbation: dict[str, float] | None = None, progress: bool = True, detection: bool = True,
+             camera_perturbation: CameraPerturbation | None = None,
+             goal_perturbation: CameraPerturbation | None = None, progress: bool = True, detection: bool = True,
              trace_success: bool = False, goal: GoalCheck | None = None, workers: int | None = None,
              ray_address: str | None = None, rerun_dir: Path | str | None = None) -> list[Rollout]:
     """One rollout per seed on the in-process simulator (lockstep: as fast as the sim steps); with
-    ``camera_perturbation`` (the fields of ``CameraPerturbation``) the policy's camera is degraded, the goal not.
+    ``camera_perturbation`` the policy's camera is degraded, with ``goal_perturbation`` the goal image (its camera
+    pose and photometric draw from streams of their own, seeded by the rollout's seed).
     ``detection=False`` runs every rollout to the episode limit; ``trace_success`` records the simulator's
     success signal after every tick (``Rollout.success_trace``). ``goal``: when the loop calls the goal reached
     (None: the bundle manifest's check; a threshold sweep passes its own).
@@ -102,7 +126,7 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
     each rollout is also written there as a Rerun recording (:func:`rerun_path`) by the process that runs it."""
     if ray_address is not None:
         import_ray()  # a missing install is told before any work starts
-    options = (task, difficulty, max_steps, camera_perturbation, detection, trace_success, goal,
+    options = (task, difficulty, max_steps, camera_perturbation, goal_perturbation, detection, trace_success, goal,
                None if rerun_dir is None else str(rerun_dir))
     if (workers or 1) == 1 and ray_address is None:
         stream = _in_process(policy, seeds, options)
@@ -124,12 +148,13 @@ def evaluate(policy: Policy, task: str, difficulty: str, seeds: list[int], *, ma
 
 
 class _Rollouts:
-    """What one process needs to run rollouts: the policy, a simulator for the goal scenes (never perturbed) and
-    one for the policy's camera, and the loop config. ``options`` are ``evaluate``'s (task, difficulty, max_steps,
-    camera_perturbation, detection, trace_success, goal, rerun_dir)."""
+    """What one process needs to run rollouts: the policy, a simulator for the goal scenes (its camera perturbed
+    only by ``goal_perturbation``) and one for the policy's camera, and the loop config. ``options`` are
+    ``evaluate``'s (task, difficulty, max_steps, camera_perturbation, goal_perturbation, detection, trace_success,
+    goal, rerun_dir)."""
 
     def __init__(self, policy: Policy, options: tuple):
-        from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
+        from hypergoal.sim_bridge.sim_arm import SimArm
         from hypergoal.sim_bridge.sim_driver import InProcessSimArm
 
         class TracedSimArm(InProcessSimArm):
@@ -144,12 +169,14 @@ class _Rollouts:
                 self.success_trace.append(bool(self.sim.success()))
                 return sent
 
-        (self.task, self.difficulty, max_steps, camera_perturbation, detection, self.trace_success, goal,
-         self.rerun_dir) = options
+        (self.task, self.difficulty, max_steps, camera_perturbation, self.goal_perturbation, detection,
+         self.trace_success, goal, self.rerun_dir) = options
         self.policy = policy
         self._arm_class = TracedSimArm if self.trace_success else InProcessSimArm
-        perturbation = CameraPerturbation(**camera_perturbation) if camera_perturbation else None
-        self.goal_sim, self.sim = SimArm(), SimArm(camera_perturbation=perturbation)
+        # the goal scene's camera pose is jittered by the simulator; its frame degradations only on the goal image
+        goal_pose = self.goal_perturbation.pose_only() if self.goal_perturbation else None
+        self.goal_sim = SimArm(camera_perturbation=goal_pose, camera_rng_stream=GOAL_CAMERA_RNG_STREAM)
+        self.sim = SimArm(camera_perturbation=camera_perturbation)
         cfg = LoopConfig.load(policy, max_steps=max_steps or self.sim.cfg.max_episode_steps, goal=goal)
         self.cfg = cfg if detection else replace(cfg, epsilon=None)
 
@@ -158,6 +185,8 @@ class _Rollouts:
 
         goal = run_expert_episode(self.goal_sim, self.task, self.difficulty, seed).images[-1]  # like goal.png
         goal_state = self.goal_sim.privileged()
+        if self.goal_perturbation is not None:
+            goal = perturbed_goal(goal, self.goal_perturbation, seed)
         self.policy.set_goal(goal)
         arm = self._arm_class(self.task, self.difficulty, seed, realtime=False, sim=self.sim)
         started_ns, sinks = time.monotonic_ns(), []
@@ -282,24 +311,25 @@ class EvalRun:
 
 def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, episodes: int, *,
              variant: str | None = None, max_steps: int | None = None,
-             camera_perturbation: dict[str, float] | None = None, threads: int = 1, progress: bool = True,
-             goal: GoalCheck | None = None, workers: int | None = None, ray_address: str | None = None,
-             rerun_dir: Path | str | None = None) -> EvalRun:
+             perturb: Perturb = NO_PERTURB, perturb_goal: Perturb = NO_PERTURB, threads: int = 1,
+             progress: bool = True, goal: GoalCheck | None = None, workers: int | None = None,
+             ray_address: str | None = None, rerun_dir: Path | str | None = None) -> EvalRun:
     """What one ``hypergoal-eval`` run computes (``hypergoal-grid`` runs it per cell): open and verify ``bundle``,
-    check it holds ``variant`` (if given), run seeds ``first_seed`` .. ``first_seed + episodes - 1``
-    (``camera_perturbation`` None: unperturbed; ``goal`` None: the manifest's goal check) and summarise."""
+    check it holds ``variant`` (if given), run seeds ``first_seed`` .. ``first_seed + episodes - 1`` with the
+    policy's camera perturbed by ``perturb`` and the goal image by ``perturb_goal`` (``parse_perturb``; ``goal``
+    None: the manifest's goal check) and summarise. The header records both, each with its level and values."""
     policy = Policy.from_bundle(bundle, threads=threads)
     check_variant(variant, policy.variant, bundle)
     goal = goal if goal is not None else GoalCheck.of(policy.manifest)
     start = time.monotonic()
     rollouts = evaluate(policy, task, difficulty, list(range(first_seed, first_seed + episodes)),
-                        max_steps=max_steps, camera_perturbation=camera_perturbation, progress=progress,
+                        max_steps=max_steps, camera_perturbation=perturb.camera,
+                        goal_perturbation=perturb_goal.camera, progress=progress,
                         goal=goal, workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
     header = {"bundle": str(bundle), "variant": policy.variant, "task": task, "difficulty": difficulty,
-              "first_seed": first_seed, "perturb": "none" if camera_perturbation is None else "camera",
-              "epsilon": goal.epsilon, "seconds": round(time.monotonic() - start, 1)}
-    if camera_perturbation:
-        header["camera_perturbation"] = camera_perturbation
+              "first_seed": first_seed, "perturb": perturb.name, "perturb_goal": perturb_goal.name,
+              "epsilon": goal.epsilon, "seconds": round(time.monotonic() - start, 1),
+              **perturb.header(), **perturb_goal.header("goal_")}
     return EvalRun(header, summarise(rollouts), rollouts, goal.epsilon, policy.manifest.control_hz)
 
 
@@ -325,6 +355,9 @@ def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
           f"{fmt(summary['success_rate'])} ({low:.2f}-{high:.2f}) | {fmt(summary['auto_success_rate'])} | "
           f"{fmt(summary['detection_accuracy'])} | {fmt(summary['detection_recall'])} | "
           f"{fmt(summary['step_ms_median'])} / {fmt(summary['step_ms_p99'])} |"]
+    if header.get("perturb", "none") != "none" or header.get("perturb_goal", "none") != "none":
+        md.append(f"\nCamera: --perturb {header.get('perturb', 'none')}, goal image: --perturb-goal "
+                  f"{header.get('perturb_goal', 'none')} (values in {out.name}).")
     out.with_suffix(".md").write_text("\n".join(md) + "\n")
     _write_bars(summary, out.with_name("success.png"),
                 f"{header['variant']} {header['task']} {header['difficulty']}, {summary['episodes']} rollouts")
@@ -334,7 +367,7 @@ def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
                   solid=[r.env_success for r in rollouts[:PLOTTED_ROLLOUTS]])
 
 
-def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
+def _main(argv: list[str] | None) -> int:
     p = make_parser("hypergoal-eval", __doc__.splitlines()[0],
                     codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED),
                     meanings={EXIT_OK: "done: the report is written (whatever the success rate)",
@@ -348,8 +381,11 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     p.add_argument("--variant", choices=tuple(VARIANT_GRAPHS), default=None,
                    help="which shipped bundle (default: the task's first in models/index.yaml)")
     p.add_argument("--max-steps", type=int, default=None, help="episode limit in ticks (default: the sim's)")
-    p.add_argument("--perturb", choices=("none", "camera"), default="none",
-                   help="camera: pixel noise, brightness and camera pose jitter (robustness column)")
+    p.add_argument("--perturb", default="none", metavar="SPEC",
+                   help=PERTURB_HELP + " (default none)")
+    p.add_argument("--perturb-goal", default="none", metavar="SPEC",
+                   help="the goal image taken under other conditions: SPEC as --perturb, its own draw per rollout "
+                        "(default none)")
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads of the policy (with --workers 1)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes sharing the rollouts, one policy (1 thread) and simulator each; the report "
@@ -367,6 +403,7 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     args = parse_args(p, argv)
     if args.episodes < 1:
         raise UsageError("--episodes must be at least 1.")
+    perturb, perturb_goal = parse_perturb(args.perturb), parse_perturb(args.perturb_goal)
     if args.rerun is not None:
         from hypergoal.runtime.rerun_log import import_rerun
 
@@ -374,9 +411,7 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     bundle = args.bundle or default_bundle(args.task, args.variant)
     try:
         run = run_eval(bundle, args.task, args.difficulty, args.seed, args.episodes, variant=args.variant,
-                       max_steps=args.max_steps,
-                       camera_perturbation=dict(camera_perturbation) if args.perturb == "camera" else None,
-                       threads=args.threads, progress=not args.no_progress, workers=args.workers,
+                       max_steps=args.max_steps, perturb=perturb, perturb_goal=perturb_goal, threads=args.threads, progress=not args.no_progress, workers=args.workers,
                        ray_address=args.ray, rerun_dir=args.rerun)
     except KeyboardInterrupt:
         print("interrupted; no report was written.", file=sys.stderr)
@@ -391,10 +426,9 @@ def _main(argv: list[str] | None, camera_perturbation: dict[str, float]) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None, camera_perturbation: dict[str, float] = CAMERA_PERTURBATION) -> int:
-    """hypergoal-eval; ``camera_perturbation`` is what ``--perturb camera`` applies (bench/eval_camera.py changes
-    it)."""
-    return run_cli(functools.partial(_main, camera_perturbation=camera_perturbation), argv)
+def main(argv: list[str] | None = None) -> int:
+    """hypergoal-eval."""
+    return run_cli(_main, argv)
 
 
 if __name__ == "__main__":

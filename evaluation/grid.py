@@ -1,13 +1,15 @@
 """hypergoal-grid: hypergoal-eval over every cell of tasks x difficulties x models, reports in the results folder.
 
     hypergoal-grid --tasks T [T ...] --models NAME=VARIANT|NAME=BUNDLE_DIR [...] [--difficulties d0 d1 d2]
-                   [--episodes N] [--seed S] [--perturb camera] [--max-steps N] [--workers N] [--ray ADDRESS]
-                   [--out docs/results] [--force] [--json]
+                   [--episodes N] [--seed S] [--perturb SPEC] [--perturb-goal SPEC] [--max-steps N]
+                   [--workers N] [--ray ADDRESS] [--out docs/results] [--force] [--json]
 
 A model is NAME=VARIANT, the bundle models/index.yaml ships for each task (as ``hypergoal-eval --variant``), or
 NAME=BUNDLE_DIR, where ``{task}`` stands for the cell's task (``./full`` is a folder named like a variant); a bare
 VARIANT means VARIANT=VARIANT. Every cell runs the same seeds, S to S + N - 1. Cell (task, NAME, d) is written to
-<out>/<task>_<NAME>_<d>.json (--perturb camera: <out>/camera/), where bench/results_table.py reads it: the JSON
+<out>/<task>_<NAME>_<d>.json (perturbed: in a subfolder named after the perturbation, --perturb camera <out>/camera/,
+--perturb camera:strong <out>/camera-strong/, with --perturb-goal camera <out>/camera-strong_goal-camera/), where
+bench/results_table.py reads it: the JSON
 report hypergoal-eval writes for the same arguments, through the same code, without its plots. Every bundle is
 verified for every task before the first rollout; a cell whose report is there already is kept unless --force, so
 a stopped grid resumes where it stopped. Exit codes: 0 done, 1 a bad model or a report in the way, 2 usage,
@@ -29,7 +31,8 @@ from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS, read_manifest
 from hypergoal.parallel import CLUSTER_EXTRA, ray_connection
 from hypergoal.evaluation.compare import wilson_interval
-from hypergoal.evaluation.evaluate import CAMERA_PERTURBATION, run_eval, write_report
+from hypergoal.evaluation.evaluate import PERTURB_HELP, run_eval, write_report
+from hypergoal.perturbations import NO_PERTURB, Perturb, parse_perturb, perturb_folder
 from hypergoal.runtime.goal import check_variant, default_bundle, shipped_bundles
 
 DIFFICULTIES = ("d0", "d1", "d2")
@@ -38,7 +41,9 @@ MODEL_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 #: the placeholder in NAME=BUNDLE_DIR replaced by each cell's task
 TASK_PLACEHOLDER = "{task}"
 #: what an existing report must share with the grid's cell to be kept in its place
-SAME_CELL_KEYS = ("task", "difficulty", "episodes", "first_seed", "perturb")
+SAME_CELL_KEYS = ("task", "difficulty", "episodes", "first_seed", "perturb", "perturb_goal")
+#: what a report without one of those keys holds (written before the key was)
+CELL_KEY_DEFAULTS = {"perturb": "none", "perturb_goal": "none"}
 #: the report fields the summary table shows
 SUMMARY_KEYS = ("episodes", "success_rate", "success_ci95", "auto_success_rate", "detection_accuracy",
                 "detection_recall", "detection_precision")
@@ -89,13 +94,15 @@ def parse_model(text: str) -> Model:
     return Model(name, variant=value) if value in VARIANT_GRAPHS else Model(name, bundle=value)
 
 
-def report_path(out: Path, task: str, name: str, difficulty: str, perturb: str) -> Path:
-    """Where results_table.py looks for the cell's report."""
-    return (out if perturb == "none" else out / perturb) / f"{task}_{name}_{difficulty}.json"
+def report_path(out: Path, task: str, name: str, difficulty: str, folder: str | None) -> Path:
+    """Where results_table.py looks for the cell's report; ``folder`` is ``perturb_folder``'s (None or "none":
+    unperturbed, at the top of ``out``)."""
+    return (out if folder in (None, "none") else out / folder) / f"{task}_{name}_{difficulty}.json"
 
 
 def plan(tasks: list[str], difficulties: list[str], models: list[Model], out: Path, *, episodes: int,
-         first_seed: int, perturb: str, force: bool) -> list[Cell]:
+         first_seed: int, perturb: Perturb = NO_PERTURB, perturb_goal: Perturb = NO_PERTURB,
+         force: bool) -> list[Cell]:
     """The grid's cells, task by task, model by model, difficulty by difficulty, once every bundle has been found
     and verified for every task and every report already there found to be the cell's; else a GridError naming
     the first that is not."""
@@ -113,8 +120,9 @@ def plan(tasks: list[str], difficulties: list[str], models: list[Model], out: Pa
         for model in models:
             bundle = _checked_bundle(model, task)
             for difficulty in difficulties:
-                report = report_path(out, task, model.name, difficulty, perturb)
-                asked = dict(zip(SAME_CELL_KEYS, (task, difficulty, episodes, first_seed, perturb)))
+                report = report_path(out, task, model.name, difficulty, perturb_folder(perturb, perturb_goal))
+                asked = dict(zip(SAME_CELL_KEYS, (task, difficulty, episodes, first_seed, perturb.name,
+                                                  perturb_goal.name)))
                 keep = report.exists() and not force and _check_kept(report, asked)
                 cells.append(Cell(task, model, difficulty, bundle, report, keep))
     return cells
@@ -153,9 +161,9 @@ def _check_kept(report: Path, asked: dict) -> bool:
     if not isinstance(found, dict):
         raise GridError(f"{report} is there but is not a readable report; delete it or pass --force to evaluate "
                         f"the cell again.")
-    differ = [k for k in SAME_CELL_KEYS if found.get(k) != asked[k]]
+    differ = [k for k in SAME_CELL_KEYS if found.get(k, CELL_KEY_DEFAULTS.get(k)) != asked[k]]
     if differ:
-        theirs = ", ".join(f"{k} {found.get(k)!r}" for k in differ)
+        theirs = ", ".join(f"{k} {found.get(k, CELL_KEY_DEFAULTS.get(k))!r}" for k in differ)
         ours = ", ".join(f"{k} {asked[k]!r}" for k in differ)
         raise GridError(f"{report} holds {theirs} where this grid's cell has {ours}; pass --force to replace it or "
                         f"give another --out.")
@@ -202,8 +210,12 @@ def _main(argv: list[str] | None) -> int:
                                                            "seeds")
     p.add_argument("--max-steps", type=positive_int, default=None, help="episode limit in ticks (default: the "
                                                                         "sim's)")
-    p.add_argument("--perturb", choices=("none", "camera"), default="none",
-                   help="camera: hypergoal-eval's camera perturbation; reports go to <out>/camera/")
+    p.add_argument("--perturb", default="none", metavar="SPEC",
+                   help=f"as hypergoal-eval's: {PERTURB_HELP}; reports go to a subfolder named after it "
+                        f"(camera: <out>/camera/, camera:strong: <out>/camera-strong/)")
+    p.add_argument("--perturb-goal", default="none", metavar="SPEC",
+                   help="the goal image taken under other conditions, as hypergoal-eval's; the subfolder's name "
+                        "ends in _goal-<SPEC>")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes sharing each cell's rollouts (as hypergoal-eval's)")
     p.add_argument("--ray", metavar="ADDRESS", default=None,
@@ -214,9 +226,9 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     args = parse_args(p, argv)
     models = [parse_model(text) for text in args.models]
+    perturb, perturb_goal = parse_perturb(args.perturb), parse_perturb(args.perturb_goal)
     cells = plan(args.tasks, args.difficulties, models, args.out, episodes=args.episodes, first_seed=args.seed,
-                 perturb=args.perturb, force=args.force)
-    camera = dict(CAMERA_PERTURBATION) if args.perturb == "camera" else None
+                 perturb=perturb, perturb_goal=perturb_goal, force=args.force)
     start, rows = time.monotonic(), []
     try:
         with ray_connection(args.ray):
@@ -228,7 +240,8 @@ def _main(argv: list[str] | None) -> int:
                     continue
                 print(f"{where} -> {cell.report}", file=sys.stderr)
                 run = run_eval(cell.bundle, cell.task, cell.difficulty, args.seed, args.episodes,
-                               variant=cell.model.variant, max_steps=args.max_steps, camera_perturbation=camera,
+                               variant=cell.model.variant, max_steps=args.max_steps, perturb=perturb,
+                               perturb_goal=perturb_goal,
                                progress=not args.no_progress, workers=args.workers, ray_address=args.ray)
                 write_report(cell.report, run, extras=False)
                 rows.append(_row(cell, {**run.header, **run.summary}))

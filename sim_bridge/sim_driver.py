@@ -14,8 +14,9 @@ import numpy as np
 
 from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm import Arm, ArmError, ArmState, CameraFrame, SentCommand
+from hypergoal.perturbations import CameraPerturbation
 from hypergoal.robot import RobotDescription, load_robot
-from hypergoal.sim_bridge.sim_arm import CameraPerturbation, SimArm
+from hypergoal.sim_bridge.sim_arm import SimArm
 
 
 class InProcessSimArm(Arm):

@@ -18,6 +18,7 @@ from hypergoal.drivers.arm_config import ArmFile
 from hypergoal.formats.keys import KeyMap
 from hypergoal.goal_scene import GoalScene
 from hypergoal.manifest import ArmInfo, ManifestDoc
+from hypergoal.perturbations import PerturbationsFile
 from hypergoal.robot import RobotFile
 from hypergoal.schema import json_schema, render
 from hypergoal.training.config import TrainConfig
@@ -34,6 +35,8 @@ def documents() -> dict[str, str]:
                "arm_info.schema.json": (ArmInfo, "the arm's ctl/info reply, as checked against a bundle"),
                "train.schema.json": (TrainConfig, "hypergoal training config, config/train/<name>.yaml"),
                "lerobot_keys.schema.json": (KeyMap, "hypergoal LeRobot key mapping, hypergoal-dataset --keys"),
+               "perturbations.schema.json": (PerturbationsFile, "hypergoal camera perturbation levels, "
+                                                                "config/eval/perturbations.yaml"),
                **schema_documents()}
     return {name: render(json_schema(cls, title=title, schema_id=name)) for name, (cls, title) in classes.items()}
 
