@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hypergoal.errors import HypergoalError
-from hypergoal.training.goal_threshold import HeldOutDemo, calibrate, choose_epsilon, demo_labels
+from hypergoal.training.goal_threshold import HeldOutDemo, calibrate, choose_epsilon, demo_labels, describe
 
 __all__ = ["GoalThresholdError", "calibrate", "choose_epsilon", "demo_labels", "goal_threshold",
            "require_goal_threshold"]
@@ -58,7 +58,6 @@ def goal_threshold(ckpt: dict, path: Path, demos: list[HeldOutDemo], encode, eps
         raise GoalThresholdError(f"the validation demos of {path} hold no frames where the task is done, or none "
                                  f"where it is not, to calibrate the goal threshold on; pass --epsilon E "
                                  f"(bench/epsilon_closed_loop.py picks one from rollouts in the simulator).")
-    log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos ({where}): "
-        f"accuracy {calibration['accuracy']:.3f}, recall {calibration['recall']:.3f} "
-        f"({calibration['positives']} goal / {calibration['negatives']} non-goal frames)")
+    log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos ({where}), "
+        f"{calibration['positives']} goal / {calibration['negatives']} non-goal frames): {describe(calibration)}")
     return float(calibration["epsilon"]), dict(calibration), FROM_DEMOS

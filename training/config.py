@@ -27,7 +27,8 @@ class OptimConfig:
 
 @dataclass(frozen=True)
 class LossConfig:
-    """Weights of L_pred, L_dist (margin beta) and the privileged-state regression of encoder pretraining."""
+    """Weights of L_pred, L_dist (margin beta), the privileged-state regression and the view consistency term of
+    encoder pretraining."""
 
     lambda_pred: float = spec("weight of the action prediction loss L_pred", default=1.0, ge=0)
     lambda_dist: float = spec("weight of the latent distance loss L_dist", default=1.0, ge=0)
@@ -36,6 +37,10 @@ class LossConfig:
                                     default=1.0, ge=0)
     shaping_fraction: float = spec("share of each pretraining batch that also encodes next and goal frames",
                                    default=0.25, gt=0, le=1)
+    consistency_weight: float = spec(
+        "weight of the view consistency term of encoder pretraining: two independent augmentations (shift, "
+        "photometric, noise) of the same frame map to nearby latents, relative to the distance between different "
+        "frames (training/losses.py consistency_loss); 0 is off", default=0.0, ge=0)
     privileged_weights: tuple[float, ...] | None = spec(
         "weight of each privileged dimension in its regression, in data.privileged_keys order, flattened (for "
         "pick_place: hand xyz, cube xyz, plate_a xyz, plate_b xyz, grasp); null weighs all alike",

@@ -1,4 +1,5 @@
-"""The training objective (DESIGN §2): L = L_policy + lambda_pred * L_pred + lambda_dist * L_dist."""
+"""The training objective (DESIGN §2): L = L_policy + lambda_pred * L_pred + lambda_dist * L_dist, and in encoder
+pretraining the privileged regression and, with ``losses.consistency_weight`` > 0, the view consistency term."""
 
 from __future__ import annotations
 
@@ -32,3 +33,20 @@ def privileged_loss(predicted: torch.Tensor, target: torch.Tensor, mean: torch.T
     """
     squared = (predicted - (target - mean) / scale).pow(2)
     return (squared if weights is None else squared * weights).mean()
+
+
+def consistency_loss(z_view_a: torch.Tensor, z_view_b: torch.Tensor) -> torch.Tensor:
+    """Normalised squared distance between two augmented views of the same frames, latents (B, Z) each, B >= 2:
+    mean_i ||a_i - b_i||^2 / mean_(i != j) ||a_i - b_j||^2, the distance between the views of one frame in units of
+    the distance between views of different frames in the batch.
+
+    0 for identical views, positive otherwise. A ratio rather than the plain squared distance, so shrinking every
+    latent (which would also shrink the gap between the goal and the other frames) does not lower it: what goal
+    detection needs is the same frame under two exposures closer than two different frames, and that is what it
+    measures. Both terms carry gradient, so the frames of the batch are also pushed apart.
+    """
+    squared = torch.cdist(z_view_a, z_view_b).pow(2)  # (B, B): [i, j] = ||a_i - b_j||^2
+    b = squared.shape[0]
+    same = squared.diagonal().mean()
+    other = (squared.sum() - squared.diagonal().sum()) / (b * (b - 1))
+    return same / other.clamp_min(1e-8)

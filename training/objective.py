@@ -1,7 +1,9 @@
 """The loss of each training stage as one module, so DistributedDataParallel can wrap it unchanged.
 
 stage "pretrain": images -> encoder -> privileged regression + L_pred + L_dist (+ L_policy when the data has no
-privileged state: the self-supervised path needs the action loss to keep the latents informative).
+privileged state: the self-supervised path needs the action loss to keep the latents informative), plus, with
+``losses.consistency_weight`` > 0, the view consistency term on a second augmented view of the first
+``shaping_fraction`` of the current frames.
 stage "policy":   cached latents -> L_policy + L_pred (Phi only; with the encoder frozen L_dist has no trainable
 parameters and is reported, not optimised).
 stage "finetune": images -> everything, end to end.
@@ -40,6 +42,14 @@ class Objective(nn.Module):
             x = random_shift(photometric_jitter(x, self.brightness, self.pixel_noise_std), self.pad_px)
         return self.policy.encoder(x)
 
+    def _consistency_views(self, stage: str, batch_size: int) -> int:
+        """Frames given a second augmented view for the consistency term: the shaping share of the batch (at
+        least 2) in pretraining while training with ``consistency_weight`` > 0, else 0 (without augmentation the
+        two views would be identical)."""
+        if stage != "pretrain" or not self.training or self.cfg.consistency_weight <= 0 or batch_size < 2:
+            return 0
+        return min(batch_size, max(2, int(round(self.cfg.shaping_fraction * batch_size))))
+
     def forward(self, batch: dict[str, torch.Tensor], stage: str) -> dict[str, torch.Tensor]:
         """Loss terms and ``total`` (the one to minimise) for ``stage``; batch tensors as built by the trainer."""
         return self.evaluate(batch, stage)[0]
@@ -56,18 +66,27 @@ class Objective(nn.Module):
             # goal frames of the first ``shaping_fraction`` of the batch only, which keeps encoder steps cheap.
             n_shape = max(1, int(round(self.cfg.shaping_fraction * n_shape)))
             images = [batch["image_cur"], batch["image_next"][:n_shape], batch["image_goal"][:n_shape]]
-            cur, nxt, goal = self._encode(torch.cat(images)).split([len(i) for i in images])
-            z = {"cur": cur, "next": nxt, "goal": goal}
+            names = ["cur", "next", "goal"]
         else:
-            names = ("prev", "cur", "next", "goal")
-            z = dict(zip(names, self._encode(torch.cat([batch[f"image_{k}"] for k in names])).chunk(4)))
+            names = ["prev", "cur", "next", "goal"]
+            images = [batch[f"image_{k}"] for k in names]
+        if stage != "policy":
+            views = self._consistency_views(stage, len(batch["image_cur"]))
+            if views:  # a second, independently augmented view of the first frames (augmentation draws per image)
+                images.append(batch["image_cur"][:views])
+                names.append("twin")
+            z = dict(zip(names, self._encode(torch.cat(images)).split([len(i) for i in images])))
         out: dict[str, torch.Tensor] = {}
+        twin = z.pop("twin", None)
         z_cur = z["cur"][:n_shape]
         out["pred"] = losses.prediction_loss(p.predict_next(z_cur, batch["actions"][:n_shape, 0]), z["next"])
         out["dist"] = losses.distance_hinge_loss(z_cur, z["next"], z["goal"], self.cfg.dist_margin)
         total = self.cfg.lambda_pred * out["pred"]
         if stage != "policy":
             total = total + self.cfg.lambda_dist * out["dist"]
+        if twin is not None:
+            out["consistency"] = losses.consistency_loss(z["cur"][:len(twin)], twin)
+            total = total + self.cfg.consistency_weight * out["consistency"]
         if stage == "pretrain" and "privileged" in batch and p.privileged_head is not None:
             out["privileged"] = losses.privileged_loss(p.privileged_head(z["cur"]), batch["privileged"],
                                                        self.privileged_mean, self.privileged_scale,

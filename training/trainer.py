@@ -14,8 +14,9 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
+import h5py
 import numpy as np
 import torch
 from torch import distributed as dist
@@ -25,9 +26,9 @@ from hypergoal.errors import ConfigError
 from hypergoal.robot import load_robot
 from hypergoal.training.checkpoint import load_checkpoint, pack_held_out, save_checkpoint
 from hypergoal.training.config import TrainConfig
-from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split
+from hypergoal.training.data import DataError, DemoStore, NormStats, iterate_split, preprocess_frames
 from hypergoal.training.data_checks import check_datasets
-from hypergoal.training.goal_threshold import CALIBRATION_DEMOS, HeldOutDemo, calibrate, spread
+from hypergoal.training.goal_threshold import CALIBRATION_DEMOS, HeldOutDemo, calibrate, describe, spread
 from hypergoal.training.models.policy import GoalPolicy
 from hypergoal.training.modules.hypernet import HyPoGen
 from hypergoal.training.objective import STAGES, Objective
@@ -59,18 +60,35 @@ def held_out_payload(store: DemoStore) -> list[dict[str, Any]]:
             for h in store.held_out_frames]
 
 
+def _calibration_demos(store: DemoStore, indices: list[int]) -> Iterator[HeldOutDemo]:
+    """The validation demos ``indices`` of ``store`` one at a time, their frames read again from the files at the
+    camera's resolution (the perturbed calibration degrades the frames the camera gives)."""
+    for index in indices:
+        frames = slice(store.demo_start[index], store.demo_start[index] + store.demo_length[index])
+        file, _, demo = store.demo_names[index].rpartition(":")
+        with h5py.File(file, "r") as f:
+            images = f["data"][demo]["obs"][store.cfg.image_key][()]
+        yield HeldOutDemo(store.demo_names[index], images, store.proprio[frames],
+                          None if store.success is None else store.success[frames])
+
+
 @torch.no_grad()
 def calibrate_goal(policy: GoalPolicy, store: DemoStore, joints: int) -> dict[str, Any] | None:
-    """epsilon on up to CALIBRATION_DEMOS validation demos spread over the split (training/goal_threshold.py),
-    encoded by ``policy``'s encoder from the training-resolution frames -- the pixels the exported encoder computes
-    from the camera's. None without validation demos or without goal and non-goal frames among them."""
+    """epsilon on up to CALIBRATION_DEMOS validation demos spread over the split (training/goal_threshold.py):
+    camera frames, clean and degraded at the evaluation levels, through the training image pipeline into
+    ``policy``'s encoder -- the pixels the exported encoder computes from the camera's. None without validation
+    demos or without goal and non-goal frames among them."""
     policy.eval()
-    demos = []
-    for index in spread(list(np.flatnonzero(store.is_valid)), CALIBRATION_DEMOS):
-        frames = slice(store.demo_start[index], store.demo_start[index] + store.demo_length[index])
-        demos.append(HeldOutDemo(store.demo_names[index], store.images[frames], store.proprio[frames],
-                                 None if store.success is None else store.success[frames]))
-    return calibrate(lambda images: policy.encode(torch.from_numpy(images)).numpy(), demos, joints)
+    indices = spread(list(np.flatnonzero(store.is_valid)), CALIBRATION_DEMOS)
+
+    def encode(images: np.ndarray) -> np.ndarray:
+        return policy.encode(torch.from_numpy(preprocess_frames(images, store.cfg))).numpy()
+
+    try:
+        return calibrate(encode, _calibration_demos(store, indices), joints)
+    except OSError as err:
+        raise DataError(f"cannot read the validation demos again for the goal calibration ({err}); keep the --data "
+                        f"files in place until training ends.") from err
 
 
 class Trainer:
@@ -251,9 +269,9 @@ class Trainer:
             print("goal threshold: not calibrated (no validation demos with goal and non-goal frames); export with "
                   "--epsilon", flush=True)
         else:
-            print(f"goal threshold: epsilon {report['epsilon']:.4f} on {report['demos']} validation demos: accuracy "
-                  f"{report['accuracy']:.3f}, recall {report['recall']:.3f} ({report['positives']} goal / "
-                  f"{report['negatives']} non-goal frames)", flush=True)
+            print(f"goal threshold: epsilon {report['epsilon']:.4f} on {report['demos']} validation demos "
+                  f"({report['positives']} goal / {report['negatives']} non-goal frames): {describe(report)}",
+                  flush=True)
         return report
 
     def _run_stage(self, model: nn.Module, stage: str, epochs: int, latents: torch.Tensor | None) -> None:
