@@ -1,7 +1,7 @@
 """hypergoal-bridge: the simulated arm as a separate process, speaking docs/protocol.md like a real arm.
 
-    hypergoal-bridge --transport zenoh|can [--robot-id ID] [--task T --difficulty D --seed S] [--config YAML]
-                     [--ros2 [NAMESPACE]] [--insecure]
+    hypergoal-bridge --transport zenoh|can [--robot-id ID] [--scene GOAL_JSON | --task T --difficulty D --seed S]
+                     [--config YAML] [--ros2 [NAMESPACE]] [--insecure]
 
 Each control tick (``control_hz`` of config/sim.yaml, in real time) it applies the newest command — or holds
 position (command watchdog, disabled, e-stopped) — advances the simulator one control period, and publishes the
@@ -21,12 +21,15 @@ import logging
 import signal
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
+import hypergoal
 from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_SAFETY_STOP, EXIT_USAGE, make_parser, parse_args, run_cli
 from hypergoal.config import load_sim_config
 from hypergoal.drivers.arm_config import ArmConfig, load_arm_config, require
-from hypergoal.errors import ConfigError, HypergoalError
+from hypergoal.errors import ConfigError, HypergoalError, UsageError
+from hypergoal.goal_scene import GoalInputError, read_goal_scene
 from hypergoal.ros2 import Ros2Topics
 from hypergoal.sim_bridge.arm_limits import MissedCommandStop
 from hypergoal.sim_bridge.command_gate import CommandGate
@@ -206,10 +209,13 @@ def parser() -> argparse.ArgumentParser:
                     log_level="INFO", json_option=False)
     p.add_argument("--transport", required=True, choices=TRANSPORTS, help="how joints travel (camera: Zenoh)")
     p.add_argument("--robot-id", help="override the arm config's robot_id (Zenoh keys hypergoal/<ID>/...)")
-    p.add_argument("--task", default="pick_place", choices=list(TASKS), help="the scene's task (default pick_place)")
-    p.add_argument("--difficulty", default="d0", choices=list(DIFFICULTIES),
+    p.add_argument("--scene", metavar="GOAL_JSON",
+                   help="set up the scene a goal was made in: the goal.json next to a goal image (or the image "
+                        "itself); examples/<task>/goal.json is found in the installed package too")
+    p.add_argument("--task", choices=list(TASKS), help="the scene's task (default pick_place)")
+    p.add_argument("--difficulty", choices=list(DIFFICULTIES),
                    help="scene randomisation: d0 fixed layout, d1 and d2 wider (default d0)")
-    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    p.add_argument("--seed", type=int, help="scene seed (default 0)")
     p.add_argument("--config", help="arm config YAML (default: config/robots/<transport>.yaml)")
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
                    help="also be a ROS 2 node over Zenoh (rmw_zenoh, zenoh-bridge-ros2dds) under NAMESPACE (default "
@@ -220,18 +226,38 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def scene_of(args: argparse.Namespace) -> tuple[str, str, int]:
+    """(task, difficulty, seed) from ``--scene``'s goal.json, else from ``--task/--difficulty/--seed`` (defaults
+    pick_place, d0, 0)."""
+    if args.scene is None:
+        return args.task or "pick_place", args.difficulty or "d0", 0 if args.seed is None else args.seed
+    given = [f"--{name}" for name in ("task", "difficulty", "seed") if getattr(args, name) is not None]
+    if given:
+        raise UsageError(f"--scene sets the task, difficulty and seed; drop {' and '.join(given)} or --scene.")
+    path = Path(args.scene)
+    path = path if path.suffix == ".json" else path.with_suffix(".json")
+    if not path.is_absolute() and not path.exists() and path.parts[:1] == ("examples",):
+        path = Path(hypergoal.__file__).resolve().parent.joinpath(*path.parts)  # the example the package ships
+    if not path.is_file():
+        raise GoalInputError(f"no goal.json at {path}; give the one hypergoal-sim goal wrote next to the goal "
+                             f"image, or pass --task, --difficulty and --seed.")
+    scene = read_goal_scene(path)
+    return scene.task, scene.difficulty, scene.seed
+
+
 def _main(argv: list[str] | None) -> int:
     args = parse_args(parser(), argv)
+    scene = scene_of(args)
     config = load_arm_config(args.config or args.transport, robot_id=args.robot_id, insecure=args.insecure)
     if config.driver != args.transport:
         raise ConfigError(f"{config.path} is a {config.driver} arm config; pass one for --transport {args.transport}.")
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    bridge = Bridge(config, args.transport, (args.task, args.difficulty, args.seed), args.ros2)
+    bridge = Bridge(config, args.transport, scene, args.ros2)
     where = config.zenoh.endpoint + (f", socketcand {config.can.host}:{config.can.port}" if bridge.can else "")
-    log.info(f"serving {config.robot_id} over {args.transport} ({where}), {args.task} {args.difficulty} seed "
-             f"{args.seed}, {bridge.sim_config.control_hz:g} Hz, command timeout {config.command_timeout_s:g} s")
+    log.info(f"serving {config.robot_id} over {args.transport} ({where}), {scene[0]} {scene[1]} seed {scene[2]}, "
+             f"{bridge.sim_config.control_hz:g} Hz, command timeout {config.command_timeout_s:g} s")
     if bridge.ros2 is not None:
         log.info(f"ROS 2: namespace {bridge.ros2.namespace}, domain {bridge.ros2.domain_id}; topics "
                  f"{', '.join(bridge.ros2.as_dict()['topics'])}")
