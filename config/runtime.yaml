@@ -13,3 +13,15 @@ joint_limit_margin_rad: 0.02  # targets stay this far inside the robot descripti
 # command within one max step of both, so a following arm stays within about 1 + 1/max_step_fraction steps).
 feedback_speed_fraction: 2.0
 tracking_error_max_steps: 2.0
+# The camera health monitor (hypergoal-run --camera-check, docs/runtime.md): the live frame against the bundle's
+# camera statistics (the range of the training frames, widened by the training augmentation), with these margins.
+# They pass the `standard` camera perturbation (brightness +-15 %, pixel noise sigma 4) on an unaugmented bundle and
+# catch a frame at 0.3x brightness, a blown-out frame, a Gaussian blur of sigma 3 px, a frozen camera.
+camera_check:
+  first_ticks: 5             # every frame of the first ticks is checked,
+  period_s: 1.0              # then one frame a second
+  brightness_tolerance: 0.25 # a channel mean up to 25 % below / above the accepted range still passes
+  saturated_tolerance: 0.2   # the share of blown-out pixels may exceed the accepted high by 0.2
+  sharpness_tolerance: 0.5   # sharpness down to half the accepted low passes
+  frozen_s: 0.5              # new frames with the same bytes for 0.5 s ...
+  frozen_frames_min: 3       # ... and at least 3 frames: a frozen camera

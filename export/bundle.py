@@ -23,6 +23,7 @@ from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
 from hypergoal.export.graphs import FULL_PRECISION, build_graph
 from hypergoal.export.heldout import load_held_out, parity_demos, training_env
+from hypergoal.frame_stats import summarise
 from hypergoal.export.onnx_io import (DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec,
                                      store_weights_fp16)
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
@@ -137,6 +138,20 @@ def latent_distance_max(policy, latents: np.ndarray) -> float:
     return float(np.sqrt(max(float(gram.max()), 0.0)))
 
 
+def camera_section(cfg: TrainConfig, frames_from: list, held_out: bool, log=print) -> dict | None:
+    """The manifest's ``camera`` section (``hypergoal.frame_stats``) from the held-out demos' frames, widened by the
+    photometric augmentation ``cfg`` trained with; None (with a warning) when there are no frames."""
+    if not frames_from:
+        log("warning: the bundle gets no camera statistics (no held-out frames); hypergoal-run's camera check will "
+            "detect only a frozen camera; add them with python -m hypergoal.export.upgrade --camera-frames")
+        return None
+    where = "held-out validation demos" if held_out else "validation demos the checkpoint carries (not consecutive)"
+    frames = sum(len(d.images) for d in frames_from)
+    return summarise([d.images for d in frames_from], source=f"{frames} frames of {len(frames_from)} {where}",
+                     brightness=cfg.augment_brightness, contrast=getattr(cfg, "augment_contrast", 0.0),
+                     pixel_noise_std=cfg.augment_pixel_noise_std)
+
+
 def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, fp16: bool = False,
                   opset: int = DEFAULT_OPSET, force: bool = False, dynamo: bool = False, epsilon: float | None = None,
                   robot: str = "panda", int8_max_error_rad: float = INT8_MAX_JOINT_ERROR_RAD,
@@ -173,6 +188,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
     calibrate.require_goal_threshold(ckpt, checkpoint, demos, epsilon)
     parity_from = parity_demos(ckpt, checkpoint, demos, log)
     image_shape = parity_from[0].images.shape[1:] if parity_from else _source_image_shape(envs)
+    camera = camera_section(cfg, parity_from, bool(demos), log)
     factor = _resize_factor(cfg, image_shape)
 
     staging = out.parent / f".{out.name}.partial-{os.getpid()}"
@@ -262,6 +278,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             "robot": _robot_section(arm),
             "control": {"rate_hz": control_hz},
             "parity": report,
+            **({} if camera is None else {"camera": camera}),
         }
         try:
             write_manifest(staging, content, sign_key=sign_key)

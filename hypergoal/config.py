@@ -169,6 +169,24 @@ def load_sim_config(path: Path | str | None = None) -> SimConfig:
 
 
 @dataclass(frozen=True)
+class CameraCheckSettings:
+    """``camera_check`` of ``config/runtime.yaml``: how hypergoal-run's camera health monitor judges the live frames
+    against the bundle's ``camera`` statistics (docs/runtime.md)."""
+
+    first_ticks: int = spec("every frame of the run's first this many ticks is checked", ge=1, le=10_000)
+    period_s: float = spec("after those, one frame this often [s]", gt=0, le=3600)
+    brightness_tolerance: float = spec("a channel mean may lie this fraction beyond the accepted range before the "
+                                       "frame counts as too dark or overexposed", ge=0, le=10)
+    saturated_tolerance: float = spec("the share of saturated pixels may exceed the accepted high by this much "
+                                      "before the frame counts as overexposed", ge=0, le=1)
+    sharpness_tolerance: float = spec("the sharpness may fall this fraction below the accepted low before the "
+                                      "frame counts as blurred", ge=0, lt=1)
+    frozen_s: float = spec("new frames with the same bytes for this long [s] make a frozen camera", gt=0, le=3600)
+    frozen_frames_min: int = spec("and for at least this many frames (more than the bundle's training camera "
+                                  "ever repeated)", ge=2, le=100_000)
+
+
+@dataclass(frozen=True)
 class RuntimeSettings:
     """``config/runtime.yaml``: the control loop's timeouts [s] and the safety filter's margins. The control rate
     comes from the bundle's manifest unless ``hypergoal-run --rate-hz`` overrides it."""
@@ -185,6 +203,7 @@ class RuntimeSettings:
                                           "(exit code 4)", gt=0, le=100)
     tracking_error_max_steps: float = spec("a measured joint further than this many max steps from its last "
                                            "command: stop (exit code 4)", gt=0, le=100)
+    camera_check: CameraCheckSettings = spec("the camera health monitor's thresholds (hypergoal-run --camera-check)")
 
     def check(self) -> None:
         if self.stop_timeout_s < self.obs_timeout_s:

@@ -2,7 +2,7 @@
 
     hypergoal-run --goal goal.png [--bundle DIR] [--robot sim|zenoh|can] [--variant full|goal|hyperzero|gcbc]
                   [--max-steps N] [--rate-hz HZ] [--record DIR] [--rerun FILE.rrd] [--insecure] [--json]
-                  [--log-level LEVEL]
+                  [--camera-check off|warn|strict] [--log-level LEVEL]
 
 With no --robot it runs on the embedded MuJoCo arm, on the scene named by goal.json (written next to the goal image
 by `hypergoal-sim goal`). The exit codes are listed by --help (hypergoal.cli_util.EXIT_CODES).
@@ -23,7 +23,7 @@ from hypergoal.drivers.arm import Arm
 from hypergoal.errors import HypergoalError, UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.runtime.goal import check_variant, default_bundle, load_goal
-from hypergoal.runtime.loop import ControlLoop, LoopConfig
+from hypergoal.runtime.loop import CAMERA_CHECK_MODES, ControlLoop, LoopConfig
 from hypergoal.runtime.policy import Policy
 from hypergoal.runtime.recorder import Recorder
 from hypergoal.runtime.sessions import DEFAULT_THREADS
@@ -93,6 +93,10 @@ def parser():
     p.add_argument("--rerun", default=None, metavar="FILE.rrd",
                    help="also log every tick as a Rerun recording (camera, goal, joints, safety, latent distance, "
                         "timing; docs/rerun.md); needs the viz extra")
+    p.add_argument("--camera-check", choices=CAMERA_CHECK_MODES, default="warn",
+                   help="compare the live camera with the bundle's training frames on the first ticks and once a "
+                        "second (too dark, overexposed, blurred, frozen; docs/runtime.md): warn logs each condition "
+                        "when it starts and clears (default), strict holds the arm and exits 4, off skips it")
     p.add_argument("--threads", type=int, default=DEFAULT_THREADS,
                    help=f"onnxruntime intra-op threads (default {DEFAULT_THREADS})")
     p.add_argument("--ros2", nargs="?", const="", metavar="NAMESPACE",
@@ -157,7 +161,8 @@ def _main(argv: list[str] | None) -> int:
             policy.check_arm_info(getattr(arm, "info", None), cfg.rate_hz)  # the arm's own joint limits and rate
             log.info("arm %s ready; control loop at %g Hz for at most %d ticks", args.robot, cfg.rate_hz,
                      cfg.max_steps)
-            result = ControlLoop(arm, policy, cfg, sinks=sinks, stop=stop, started_ns=started_ns).run()
+            result = ControlLoop(arm, policy, cfg, sinks=sinks, stop=stop, started_ns=started_ns,
+                                 camera_check=args.camera_check).run()
         summary = {**result.summary(), **summary}
         log.info("run ended: %s (%s); %d commands sent, safety %s", result.result, result.reason,
                  result.commands_sent, result.safety_counts)
@@ -173,6 +178,12 @@ def _main(argv: list[str] | None) -> int:
     lines = [f"{result.result}: {result.reason} after {result.steps} steps{env}",
              f"step compute median {summary['step_ms_median']} ms, p99 {summary['step_ms_p99']} ms; "
              f"missed ticks {result.missed_ticks}"]
+    if result.camera is not None:
+        started = {k: n for k, n in result.camera["warnings"].items() if n}
+        lines.append(f"camera check ({result.camera['mode']}): "
+                     + (", ".join(f"{k} {n}x" for k, n in started.items()) if started else "no warnings")
+                     + ("" if result.camera["statistics"] else " (frozen frames only: the bundle has no camera "
+                                                              "statistics)"))
     print_summary(lines, summary, args.json)
     return result.exit_code
 

@@ -9,6 +9,9 @@ Joint feedback that fails :class:`FeedbackCheck` (a joint faster than the arm ca
 command), an arm that reports it lost this host (HOST_LOST), or one that reports holding for ``stop_timeout_s``
 while commanded -> hold the last command and stop (exit 4). Goal: latent distance < epsilon for ``goal_hold_ticks``
 consecutive ticks (exit 0). No goal within ``max_steps`` -> exit 3. A stop request (Ctrl-C) -> hold, exit 130.
+With ``camera_check`` warn or strict, :class:`CameraHealth` looks at each fresh frame (a sampled hash per frame, the
+frame statistics on the first ticks and once a second); in strict mode a camera outside what the model was trained
+on (dark, overexposed, blurred, frozen) -> hold the measured position and stop (exit 4).
 Nothing is logged or allocated per tick beyond small scalars; telemetry goes to the sinks (``--record``'s
 :class:`Recorder`, ``--rerun``'s :class:`RerunLog`), which copy a tick into a preallocated ring and write it from
 their own thread, never blocking the loop.
@@ -26,9 +29,11 @@ from typing import Protocol
 import numpy as np
 
 from hypergoal.cli_util import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY_STOP, EXIT_TIMEOUT
-from hypergoal.config import MAX_RATE_HZ, load_runtime_settings
+from hypergoal.config import MAX_RATE_HZ, CameraCheckSettings, load_runtime_settings
 from hypergoal.errors import UsageError
 from hypergoal.drivers.arm import Arm, ArmFault
+from hypergoal.runtime.camera_health import MODES as CAMERA_CHECK_MODES
+from hypergoal.runtime.camera_health import CameraHealth
 from hypergoal.runtime.policy import Policy
 from hypergoal.runtime.safety import REASONS, FeedbackCheck, SafetyFilter
 
@@ -78,6 +83,7 @@ class LoopConfig:
     joint_limit_margin_rad: float
     feedback_speed_fraction: float
     tracking_error_max_steps: float
+    camera_check: CameraCheckSettings | None = None
 
     @classmethod
     def load(cls, policy: Policy, *, rate_hz: float | None = None, max_steps: int | None = None,
@@ -98,7 +104,8 @@ class LoopConfig:
                    max_step_fraction=settings.max_step_fraction,
                    joint_limit_margin_rad=settings.joint_limit_margin_rad,
                    feedback_speed_fraction=settings.feedback_speed_fraction,
-                   tracking_error_max_steps=settings.tracking_error_max_steps)
+                   tracking_error_max_steps=settings.tracking_error_max_steps,
+                   camera_check=settings.camera_check)
 
 
 @dataclass
@@ -119,6 +126,7 @@ class RunResult:
     first_command_s: float | None
     distances: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     commands_sent: int = 0
+    camera: dict | None = None
 
     @property
     def exit_code(self) -> int:
@@ -133,7 +141,8 @@ class RunResult:
                 "lateness_ms_median": pct(self.lateness_ms, 50), "lateness_ms_p99": pct(self.lateness_ms, 99),
                 "missed_ticks": self.missed_ticks, "safety": self.safety_counts,
                 "first_command_s": None if self.first_command_s is None else round(self.first_command_s, 3),
-                "commands_sent": self.commands_sent}
+                "commands_sent": self.commands_sent,
+                **({} if self.camera is None else {"camera": self.camera})}
 
 
 def _plausible(state, frame, policy: Policy) -> bool:
@@ -157,11 +166,21 @@ class TickSink(Protocol):
 
 
 class ControlLoop:
-    """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request; each tick goes to ``sinks``."""
+    """Runs ``policy`` on ``arm`` until goal, timeout, safety stop or a stop request; each tick goes to ``sinks``.
+    ``camera_check`` (off, warn, strict) turns the camera health monitor on (``cfg.camera_check`` sets its
+    thresholds)."""
 
     def __init__(self, arm: Arm, policy: Policy, cfg: LoopConfig, *, sinks: Sequence[TickSink] = (),
-                 stop: threading.Event | None = None, started_ns: int | None = None):
+                 stop: threading.Event | None = None, started_ns: int | None = None, camera_check: str = "off"):
         self.arm, self.policy, self.cfg, self.sinks = arm, policy, cfg, tuple(sinks)
+        if camera_check not in CAMERA_CHECK_MODES:
+            raise UsageError(f"--camera-check must be one of {', '.join(CAMERA_CHECK_MODES)}, got {camera_check!r}.")
+        if camera_check != "off" and cfg.camera_check is None:
+            raise UsageError("the camera check needs the camera_check section of config/runtime.yaml; add it as "
+                             "shipped or pass --camera-check off.")
+        self.camera = (None if camera_check == "off" else
+                       CameraHealth(policy.manifest.doc.camera, camera_check, cfg.rate_hz, cfg.camera_check,
+                                    policy.image_shape))
         self.stop = stop or threading.Event()
         self.started_ns = started_ns or time.monotonic_ns()
         self.safety = SafetyFilter.for_robot(arm.robot, cfg.rate_hz, max_step_fraction=cfg.max_step_fraction,
@@ -193,7 +212,7 @@ class ControlLoop:
         return 1
 
     def run(self) -> RunResult:
-        cfg, arm, policy = self.cfg, self.arm, self.policy
+        cfg, arm, policy, camera = self.cfg, self.arm, self.policy, self.camera
         arm.wait_ready(cfg.ready_timeout_s)
         n = cfg.max_steps
         # filled now, not as the ticks come: np.zeros' pages count towards RSS only once written, which would look
@@ -270,6 +289,19 @@ class ControlLoop:
                 result, reason, steps = "safety_stop", problem, step
                 break
             last_state = state
+            if camera is not None:
+                problem = camera.observe(step, frame.image, frame.stamp_ns)
+                if problem:
+                    g = self.safety.hold(state.joint_pos_rad, state.gripper, hold)
+                    try:
+                        arm.send(hold, g)
+                        sent += 1
+                    except ArmFault:
+                        pass
+                    result, steps = "safety_stop", step
+                    reason = (f"camera check (strict): {problem}; the arm holds position (check the camera, or run "
+                              f"with --camera-check warn)")
+                    break
             out = policy.step(frame.image, state.joint_pos_rad, state.gripper)
             counts_before = [self.safety.counts[r] for r in REASONS] if self.sinks else None
             g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)
@@ -300,4 +332,5 @@ class ControlLoop:
             compute_ms=compute_ms[:steps][valid], lateness_ms=lateness_ms[:steps], missed_ticks=missed,
             safety_counts={k: self.safety.counts[k] for k in REASONS},
             first_command_s=None if first_command_ns is None else (first_command_ns - self.started_ns) * 1e-9,
-            distances=distances[:steps][valid], commands_sent=sent)
+            distances=distances[:steps][valid], commands_sent=sent,
+            camera=None if camera is None else camera.summary())
