@@ -34,13 +34,17 @@ DEFAULT_ENSEMBLE_DECAY = 0.1
 #: the latent distance must stay below epsilon this many consecutive ticks before the goal counts as reached
 DEFAULT_GOAL_HOLD_TICKS = 3
 
-#: which graphs each variant ships; ``conditioning`` says when the target MLP's weights theta are computed
+#: which graphs each variant ships; ``conditioning`` says when the target MLP's weights theta are computed. The full
+#: variant's ``policy`` graph holds the hypernetwork and the target MLP it generates (theta never leaves the graph)
 VARIANT_GRAPHS = {
-    "full": ("encoder", "proprio", "hypernet"),
+    "full": ("encoder", "proprio", "policy"),
     "goal": ("encoder", "proprio", "hypernet_goal"),
     "hyperzero": ("encoder", "proprio", "hypernet_goal"),
     "gcbc": ("encoder", "proprio", "policy"),
 }
+#: the graphs earlier exports of a variant ship, still read and run: the full variant's ``hypernet`` gives theta
+#: (B, P) and the runtime runs the target MLP in numpy
+EARLIER_VARIANT_GRAPHS = {"full": ("encoder", "proprio", "hypernet")}
 CONDITIONING = {"full": "per_step", "goal": "per_goal", "hyperzero": "per_goal", "gcbc": "none"}
 #: the input and output names each graph role has (the runtime binds them by name)
 GRAPH_IO = {
@@ -363,7 +367,7 @@ class ManifestDoc:
             raise Invalid("conditioning", f"must be {CONDITIONING[self.variant]} for the {self.variant} variant, got "
                                           f"{self.conditioning}")
         roles = VARIANT_GRAPHS[self.variant]
-        if set(self.graphs) != set(roles):
+        if set(self.graphs) not in (set(roles), set(EARLIER_VARIANT_GRAPHS.get(self.variant, roles))):
             raise Invalid("graphs", f"must be exactly {', '.join(roles)} for the {self.variant} variant, got "
                                     f"{', '.join(self.graphs) or 'none'}")
         for role, graph in self.graphs.items():
