@@ -1,8 +1,8 @@
 """Parity check: the bundle, run the way the robot runs it (onnxruntime + the numpy target MLP), against torch.
 
 Samples are (frame t-1, frame t, a later goal frame, proprio at t-1 and t) from held-out demos, or random inputs
-when the checkpoint's demos are not at hand. Compared: latents, theta (or the GCBC output), and the final
-normalised actions; the action error is also reported in joint radians (de-normalised).
+when the checkpoint's demos are not at hand. Compared: latents, theta (where a graph gives it: not gcbc
+and not the full variant's policy graph, which keeps it inside), and the final normalised actions; the action error is also reported in joint radians (de-normalised).
 """
 
 from __future__ import annotations
@@ -69,16 +69,17 @@ def torch_reference(policy: GoalPolicy, data_cfg: DataConfig, stats: NormStats, 
 
 
 def bundle_outputs(paths: dict[str, Path], variant: str, layout, stats: NormStats, s: ParitySamples) -> dict:
-    """The same quantities from the ONNX graphs and the runtime's numpy target MLP."""
+    """The same quantities from the ONNX graphs and the runtime's numpy target MLP. theta is None where no graph
+    gives it: gcbc, and the full variant's ``policy`` graph, which keeps theta inside (its actions are compared)."""
     sessions = {role: open_session(path) for role, path in paths.items()}
     enc = lambda images: sessions["encoder"].run(None, {"image": images})[0]  # noqa: E731
     z_prev, z, z_goal = enc(s.images_prev), enc(s.images), enc(s.images_goal)
     prop = lambda raw: sessions["proprio"].run(None, {"proprio_norm": stats.normalize_proprio(raw)})[0]  # noqa: E731
     p_prev, p = prop(s.proprio_prev), prop(s.proprio)
     theta = None
-    if variant == "full":
+    if "hypernet" in sessions:
         theta = sessions["hypernet"].run(None, {"latent_current": z, "latent_goal": z_goal})[0]
-    elif variant in ("goal", "hyperzero"):
+    elif "hypernet_goal" in sessions:
         theta = sessions["hypernet_goal"].run(None, {"latent_goal": z_goal})[0]
     if theta is None:
         actions = sessions["policy"].run(None, {"latent_prev": z_prev, "latent_current": z, "latent_goal": z_goal,

@@ -4,9 +4,10 @@
     policy.set_goal(goal_image)                     # z_goal; for per-goal variants also theta, once
     out = policy.step(image, joint_pos_rad, gripper) # -> PolicyOutput(joint_targets_rad, gripper, goal_distance)
 
-Per step: encode the frame (z_t; z_(t-1) is cached), embed the normalised proprioception, theta from the
-hypernetwork (full variant) or the one computed at set_goal (G-variant, HyperZero), the target MLP in numpy, the
-action chunk blended by temporal ensembling, de-normalisation. Every array the step touches is allocated here,
+Per step: encode the frame (z_t; z_(t-1) is cached), embed the normalised proprioception, the action chunk from
+one graph (GCBC's MLP; the full variant's hypernetwork and the target MLP it generates) or from the target MLP in
+numpy with the theta computed at set_goal (G-variant, HyperZero; and full bundles of the earlier format, whose
+hypernetwork graph gives theta every step), blended by temporal ensembling, de-normalisation. Every array the step touches is allocated here,
 once; onnxruntime writes into them through IO bindings.
 """
 
@@ -72,17 +73,21 @@ class Policy:
 
         f32 = lambda *shape: np.zeros(shape, np.float32)  # noqa: E731
         self._image = np.zeros((1, *self.image_shape), np.uint8)
-        self._z = f32(1, z_dim)
-        self._z_prev, self._z_goal = f32(1, z_dim), f32(1, z_dim)
-        self._s_norm, self._p = f32(1, s_dim), f32(1, e_dim)
-        self._p_prev = f32(1, e_dim)
+        # the target MLP's input [z_(t-1), z_t, P(s_(t-1)), P(s_t)] is one buffer; the graphs write into its parts
+        self._x = f32(2 * z_dim + 2 * e_dim)
+        z, e = z_dim, e_dim
+        self._z_prev, self._z = self._x[:z].reshape(1, z), self._x[z:2 * z].reshape(1, z)
+        self._p_prev, self._p = self._x[2 * z:2 * z + e].reshape(1, e), self._x[2 * z + e:].reshape(1, e)
+        self._z_goal, self._s_norm = f32(1, z_dim), f32(1, s_dim)
+        self._z_diff = f32(z_dim)
         self._encoder = _Graph(open_graph(manifest, "encoder", threads, batch=1),
                                {"image": self._image}, {"latent": self._z})
         self._proprio = _Graph(open_graph(manifest, "proprio", threads, batch=1),
                                {"proprio_norm": self._s_norm}, {"proprio_embed": self._p})
         out_dim = self.chunk * self.action_dim
-        if self.conditioning == "none":
-            self._action_norm = f32(1, out_dim)
+        self._theta = None  # theta (1, P) where a graph gives it and the target MLP runs here, in numpy
+        if "policy" in m.graphs:  # one graph gives the action chunk: gcbc's MLP, or the full variant's hypernetwork
+            self._action_norm = f32(1, out_dim)  # with the target MLP it generates
             self._head = _Graph(open_graph(manifest, "policy", threads, batch=1),
                                 {"latent_prev": self._z_prev, "latent_current": self._z, "latent_goal": self._z_goal,
                                  "proprio_embed_prev": self._p_prev, "proprio_embed": self._p},
@@ -94,20 +99,21 @@ class Policy:
                                   f"= {out_dim}; re-export the bundle.")
             self._theta = f32(1, layout.size)
             self._mlp = TargetMLP(layout)
-            self._x = f32(layout.dims[0])
-            z, e = z_dim, e_dim
-            self._x_parts = (self._x[:z], self._x[z:2 * z], self._x[2 * z:2 * z + e], self._x[2 * z + e:])
             if self.conditioning == "per_step":
                 self._head = _Graph(open_graph(manifest, "hypernet", threads, batch=1),
                                     {"latent_current": self._z, "latent_goal": self._z_goal}, {"theta": self._theta})
             else:
                 self._head = _Graph(open_graph(manifest, "hypernet_goal", threads, batch=1),
                                     {"latent_goal": self._z_goal}, {"theta": self._theta})
-        # temporal ensembling: predictions made at the last `chunk` ticks, row r = tick (tick mod chunk)
-        self._pending = f32(self.chunk, self.chunk, self.action_dim)
-        self._weights = np.exp(-self.ensemble_decay * np.arange(self.chunk, dtype=np.float32))
-        self._blend, self._acc = f32(self.action_dim), f32(self.action_dim)
-        self._action = f32(self.action_dim)
+        # temporal ensembling: predictions made at the last `chunk` ticks, row r = tick (tick mod chunk); the
+        # prediction made `age` ticks ago weighs exp(-decay * age), normalised over the predictions there are
+        k = self.chunk
+        self._pending = f32(k, k, self.action_dim)
+        weights = np.exp(-self.ensemble_decay * np.arange(k, dtype=np.float64))
+        self._blend_weights = [(weights[:n] / weights[:n].sum()).astype(np.float32) for n in range(1, k + 1)]
+        self._ages = np.arange(k)
+        self._rows = [(t - self._ages) % k for t in range(k)]  # tick mod k -> the row predicted `age` ticks ago
+        self._blend, self._action = f32(self.action_dim), f32(self.action_dim)
         self.theta_computations = 0  # how many times theta was computed (the G-variant: once per goal)
         self._goal_set = False
         self.reset()
@@ -174,21 +180,18 @@ class Policy:
         if not self._has_prev:  # first tick: the context frame t-1 is the current one
             np.copyto(self._z_prev, self._z)
             np.copyto(self._p_prev, self._p)
-        if self.conditioning == "none":
+        if self._theta is None:
             self._head.run()
             chunk = self._action_norm[0]
         else:
             if self.conditioning == "per_step":
                 self._head.run()
-                self.theta_computations += 1
-            x_prev, x_cur, p_prev, p_cur = self._x_parts
-            np.copyto(x_prev, self._z_prev[0])
-            np.copyto(x_cur, self._z[0])
-            np.copyto(p_prev, self._p_prev[0])
-            np.copyto(p_cur, self._p[0])
             chunk = self._mlp(self._theta[0], self._x)
+        if self.conditioning == "per_step":
+            self.theta_computations += 1
         action = self._ensemble(chunk.reshape(self.chunk, self.action_dim))
-        distance = float(np.sqrt(np.sum(np.square(self._z - self._z_goal))))
+        np.subtract(self._z[0], self._z_goal[0], out=self._z_diff)
+        distance = float(np.dot(self._z_diff, self._z_diff)) ** 0.5
         np.copyto(self._z_prev, self._z)
         np.copyto(self._p_prev, self._p)
         self._has_prev = True
@@ -198,14 +201,9 @@ class Policy:
         """Blend this tick's chunk (k, A) with the still-pending predictions of the last k-1 ticks, de-normalise."""
         k, t = self.chunk, self._tick
         np.copyto(self._pending[t % k], chunk)
-        self._acc.fill(0.0)
-        total = 0.0
-        for age in range(min(t + 1, k)):  # the chunk predicted `age` ticks ago, its entry for this tick
-            w = self._weights[age]
-            self._acc += w * self._pending[(t - age) % k, age]
-            total += w
+        n = min(t + 1, k)  # the chunks predicted 0 .. n-1 ticks ago, each its entry for this tick
+        np.dot(self._blend_weights[n - 1], self._pending[self._rows[t % k][:n], self._ages[:n]], out=self._blend)
         self._tick += 1
-        np.multiply(self._acc, 1.0 / total, out=self._blend)
         np.multiply(self._blend, self.action_std, out=self._action)
         self._action += self.action_mean
         return self._action

@@ -83,14 +83,11 @@ def test_onnxruntime_equals_torch_on_fresh_inputs(bundles, variant):
         zt = [policy.encode(torch.from_numpy(preprocess_frames(im, cfg.data))) for im in images]
         ref = policy.act(*zt, *map(torch.from_numpy, proprio)).flatten(1).numpy()
     np.testing.assert_allclose(np.concatenate(z), torch.cat(zt).numpy(), atol=1e-5)
-    if variant == "gcbc":
+    if variant in ("gcbc", "full"):  # the full variant's policy graph: the hypernetwork and the MLP it generates
         got = sessions["policy"].run(None, dict(zip(("latent_prev", "latent_current", "latent_goal",
                                                      "proprio_embed_prev", "proprio_embed"), [*z, *p])))[0]
     else:
-        if variant == "full":
-            theta = sessions["hypernet"].run(None, {"latent_current": z[1], "latent_goal": z[2]})[0]
-        else:
-            theta = sessions["hypernet_goal"].run(None, {"latent_goal": z[2]})[0]
+        theta = sessions["hypernet_goal"].run(None, {"latent_goal": z[2]})[0]
         assert theta.shape == (5, manifest.raw["theta"]["size"])
         got = mlp_forward(theta.astype(np.float64), manifest.theta_layout,
                           np.concatenate([z[0], z[1], p[0], p[1]], axis=1).astype(np.float64))
