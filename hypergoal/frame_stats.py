@@ -5,8 +5,9 @@ Every statistic is of one (H, W, 3) uint8 HWC RGB frame at the camera's resoluti
 
 - ``channel_mean`` (3,): mean of each colour channel [0-255 units];
 - ``channel_std`` (3,): spread (standard deviation) of each colour channel [0-255 units];
-- ``sharpness``: variance of the Laplacian (3x3 kernel 0 1 0 / 1 -4 1 / 0 1 0) of the grey image
-  (ITU-R 601 luma, OpenCV's RGB2GRAY) [(0-255 units)^2]; blur lowers it, pixel noise raises it;
+- ``sharpness``: variance of the Laplacian (3x3 kernel 0 1 0 / 1 -4 1 / 0 1 0) of the grey image (ITU-R 601
+  luma, OpenCV's RGB2GRAY), divided by the squared mean grey level, so that a change of exposure gain leaves it
+  alone [dimensionless]; blur lowers it, pixel noise raises it, a black frame has 0;
 - ``saturated_fraction``: share of grey pixels at or above :data:`SATURATED_GREY` [0-1];
 
 and of two consecutive frames: ``frame_change``, the mean absolute difference of their bytes [0-255 units].
@@ -31,6 +32,8 @@ __all__ = ["CHANNELS", "FrameMeter", "SATURATED_GREY", "STATISTICS", "frame_chan
 CHANNELS = ("red", "green", "blue")
 #: a grey value at or above this counts as saturated (blown out) [0-255 units]
 SATURATED_GREY = 250
+#: the grey image's weights of red, green and blue (ITU-R 601, as OpenCV's RGB2GRAY)
+GREY_WEIGHTS = (0.299, 0.587, 0.114)
 #: the statistics of one frame, in the order of :meth:`FrameMeter.measure`'s vector, and their widths
 STATISTICS = (("channel_mean", 3), ("channel_std", 3), ("sharpness", 1), ("saturated_fraction", 1))
 #: the percentiles of each statistic over the frames that make the range seen
@@ -65,7 +68,9 @@ class FrameMeter:
         out[0:3], out[3:6] = mean[:, 0], std[:, 0]
         cv2.cvtColor(image, cv2.COLOR_RGB2GRAY, dst=self._grey)
         cv2.Laplacian(self._grey, cv2.CV_32F, dst=self._laplacian, ksize=1)
-        out[6] = float(cv2.meanStdDev(self._laplacian)[1][0, 0]) ** 2
+        grey_mean = cv2.mean(self._grey)[0]
+        laplacian_var = float(cv2.meanStdDev(self._laplacian)[1][0, 0]) ** 2
+        out[6] = laplacian_var / grey_mean ** 2 if grey_mean > 0 else 0.0
         cv2.threshold(self._grey, SATURATED_GREY - 1, 1, cv2.THRESH_BINARY, dst=self._mask)
         out[7] = cv2.countNonZero(self._mask) / self._mask.size
         return out
@@ -96,21 +101,23 @@ def _ranges(values: np.ndarray) -> dict:
 def widen(seen: dict, *, brightness: float = 0.0, contrast: float = 0.0, pixel_noise_std: float = 0.0) -> dict:
     """The range accepted: the range ``seen`` (as :func:`summarise` writes it) widened by the training
     augmentation, in its own terms. A gain drawn from 1 +- ``brightness`` scales the channel means and spreads by
-    that factor and the sharpness by its square; a contrast change of +- ``contrast`` around the mean scales the
-    spreads by 1 +- contrast and the sharpness by its square; Gaussian pixel noise of ``pixel_noise_std`` adds its
-    variance to each channel's spread and 20 x the grey image's noise variance to the sharpness (the Laplacian
-    kernel's squared weights sum to 20). Means stay within 0-255; the saturated fraction is not widened."""
+    that factor (the sharpness, normalised by the mean, stays); a contrast change of +- ``contrast`` around the
+    mean scales the spreads by 1 +- contrast and the sharpness by its square; Gaussian pixel noise of
+    ``pixel_noise_std`` adds its variance to each channel's spread and 20 x the grey image's noise variance (the
+    Laplacian kernel's squared weights sum to 20), over the darkest grey level accepted squared, to the sharpness.
+    Means stay within 0-255; the saturated fraction is not widened."""
     gain_lo, gain_hi = 1.0 - brightness, 1.0 + brightness
     spread_lo, spread_hi = gain_lo * (1.0 - contrast), gain_hi * (1.0 + contrast)
-    grey_noise_var = pixel_noise_std ** 2 * float(np.sum(np.square([0.299, 0.587, 0.114])))
+    grey_noise_var = pixel_noise_std ** 2 * float(np.sum(np.square(GREY_WEIGHTS)))
     mean, std, sharp = seen["channel_mean"], seen["channel_std"], seen["sharpness"]
+    mean_low = [v * gain_lo for v in mean["low"]]
+    grey_low = max(float(np.dot(GREY_WEIGHTS, mean_low)), 1.0)
     return {
-        "channel_mean": {"low": [v * gain_lo for v in mean["low"]],
-                         "high": [min(v * gain_hi, 255.0) for v in mean["high"]]},
+        "channel_mean": {"low": mean_low, "high": [min(v * gain_hi, 255.0) for v in mean["high"]]},
         "channel_std": {"low": [v * spread_lo for v in std["low"]],
                         "high": [float(np.hypot(v * spread_hi, pixel_noise_std)) for v in std["high"]]},
-        "sharpness": {"low": sharp["low"] * spread_lo ** 2,
-                      "high": sharp["high"] * spread_hi ** 2 + 20.0 * grey_noise_var},
+        "sharpness": {"low": sharp["low"] * (1.0 - contrast) ** 2,
+                      "high": sharp["high"] * (1.0 + contrast) ** 2 + 20.0 * grey_noise_var / grey_low ** 2},
         "saturated_fraction": dict(seen["saturated_fraction"]),
     }
 

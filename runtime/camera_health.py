@@ -8,7 +8,8 @@ config/runtime.yaml), against the bundle manifest's ``camera`` section (``hyperg
 - ``overexposed``: a channel mean above the accepted range by more than that, or more saturated pixels than the
   accepted high + ``saturated_tolerance``;
 - ``blurred``: sharpness (the Laplacian's variance over the squared mean grey level) below the accepted low by
-  more than ``sharpness_tolerance`` (a fraction of the low);
+  more than ``sharpness_tolerance`` (a fraction of the low), on a frame that is not overexposed (clipping flattens
+  detail, so a blown-out frame would read as blurred too);
 
 and on every new frame (a new stamp; the same frame read again is not counted):
 
@@ -138,9 +139,9 @@ class CameraHealth:
                 f"its {CHANNELS[k]} mean {v[k]:.1f} is above the {self._mean_high[k]:.1f} accepted (the training "
                 f"frames' {a.channel_mean.low[k]:.1f}-{a.channel_mean.high[k]:.1f} plus "
                 f"{self.settings.brightness_tolerance:.0%})")
-        problem = self._set("overexposed", bool(high.any() or saturated),
-                            f"the camera frame is overexposed: {what}") or problem
-        problem = self._set("blurred", bool(v[6] < self._sharpness_low),
+        overexposed = bool(high.any() or saturated)
+        problem = self._set("overexposed", overexposed, f"the camera frame is overexposed: {what}") or problem
+        problem = self._set("blurred", bool(v[6] < self._sharpness_low) and not overexposed,
                             f"the camera frame is blurred: its sharpness {v[6]:.4f} is below the "
                             f"{self._sharpness_low:.4f} accepted (the training frames' {a.sharpness.low:.4f} less "
                             f"{self.settings.sharpness_tolerance:.0%})") or problem

@@ -1,7 +1,7 @@
 """hypergoal-bridge: the simulated arm as a separate process, speaking docs/protocol.md like a real arm.
 
     hypergoal-bridge --transport zenoh|can [--robot-id ID] [--scene GOAL_JSON | --task T --difficulty D --seed S]
-                     [--config YAML] [--ros2 [NAMESPACE]] [--insecure]
+                     [--config YAML] [--ros2 [NAMESPACE]] [--insecure] [--camera-fault dark|overexposed|blur|frozen]
 
 Each control tick (``control_hz`` of config/sim.yaml, in real time) it applies the newest command — or holds
 position (command watchdog, disabled, e-stopped) — advances the simulator one control period, and publishes the
@@ -10,19 +10,24 @@ camera, ``ctl/*`` and liveliness always over Zenoh. The endpoints, robot id and 
 (``config/robots/<transport>.yaml``), the same file the runtime reads. With ``--ros2`` the arm is also a ROS 2 node
 (docs/ros2.md): joint state and camera on ROS 2 topics, joint commands from them through the same checks. The Zenoh
 link is mutual TLS with access control (docs/security.md; ``hypergoal-keys init`` makes the certificates), plain TCP
-only with ``--insecure``, which warns at every start. Exit
-codes: 0 stopped by SIGINT/SIGTERM, 1 bad setup, 4 the simulator faulted.
+only with ``--insecure``, which warns at every start. ``--camera-fault`` (a test aid) publishes a faulty camera
+instead of the rendered one (:data:`CAMERA_FAULTS`). Exit codes: 0 stopped by SIGINT/SIGTERM, 1 bad setup, 4 the
+simulator faulted.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Callable
 import signal
 import threading
 import time
 from pathlib import Path
 from typing import Any
+
+import cv2
+import numpy as np
 
 import hypergoal
 from hypergoal.cli_util import EXIT_ERROR, EXIT_OK, EXIT_SAFETY_STOP, EXIT_USAGE, make_parser, parse_args, run_cli
@@ -37,6 +42,20 @@ from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS, check_difficulty
 from hypergoal.wire import PROTOCOL_VERSION, DropCounter, StateFlag, ZenohKeys
 
 TRANSPORTS = ("zenoh", "can")
+
+
+def _scaled(image: np.ndarray, gain: float) -> np.ndarray:
+    return np.clip(image.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+
+
+#: --camera-fault: what each fault makes of the rendered frame (H, W, 3) uint8; ``frozen`` repeats the first frame
+#: after the start or a ctl/reset, byte for byte, with new stamps
+CAMERA_FAULTS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "dark": lambda image: _scaled(image, 0.3),
+    "overexposed": lambda image: _scaled(image, 2.5),
+    "blur": lambda image: cv2.GaussianBlur(image, (0, 0), 3.0),
+    "frozen": lambda image: image,
+}
 #: a status line is logged at most this often [s], and only when a count changed
 STATUS_PERIOD_S = 5.0
 log = logging.getLogger("hypergoal.bridge")
@@ -52,9 +71,11 @@ class Bridge:
     """SimArm + CommandGate + the transports, run at the control rate by :meth:`run`."""
 
     def __init__(self, config: ArmConfig, transport: str, scene: tuple[str, str, int],
-                 ros2_namespace: str | None = None):
+                 ros2_namespace: str | None = None, camera_fault: str | None = None):
         from hypergoal.sim_bridge.sim_arm import SimArm
 
+        self.camera_fault = camera_fault
+        self._frozen_image: np.ndarray | None = None
         require(config, "zenoh", "camera", "command_timeout_s")
         if transport == "can":
             require(config, "can", "heartbeat_period_s")
@@ -100,6 +121,7 @@ class Bridge:
         obs = self.sim.reset(task, difficulty, int(seed), render=False)
         self.gate.reset(obs.gripper)
         self.missed.reset()
+        self._frozen_image = None
         self.scene = (task, difficulty, int(seed))
         return {"task": task, "difficulty": difficulty, "seed": int(seed)}
 
@@ -158,7 +180,13 @@ class Bridge:
         stamp_ns = time.monotonic_ns()
         if self.can is not None:
             self.can.publish(obs.joint_pos_rad, obs.gripper, self.ticks, flags, stamp_ns)
-        self.zenoh.publish(obs.joint_pos_rad, obs.gripper, obs.image, self.ticks, flags, stamp_ns)
+        image = obs.image
+        if self.camera_fault == "frozen":
+            self._frozen_image = image.copy() if self._frozen_image is None else self._frozen_image
+            image = self._frozen_image
+        elif self.camera_fault is not None:
+            image = CAMERA_FAULTS[self.camera_fault](image)
+        self.zenoh.publish(obs.joint_pos_rad, obs.gripper, image, self.ticks, flags, stamp_ns)
 
     def run(self, stop: threading.Event) -> None:
         """Tick at the control rate until ``stop`` is set."""
@@ -223,6 +251,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--insecure", action="store_true",
                    help="plain TCP instead of the config's mutual TLS: anyone who reaches the endpoint can command "
                         "the arm (docs/security.md)")
+    p.add_argument("--camera-fault", choices=tuple(CAMERA_FAULTS), default=None,
+                   help="test aid: publish a faulty camera (dark: 0.3x brightness, overexposed: 2.5x, blur: Gaussian "
+                        "sigma 3 px, frozen: the first frame repeated) to try hypergoal-run --camera-check")
     return p
 
 
@@ -254,7 +285,9 @@ def _main(argv: list[str] | None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    bridge = Bridge(config, args.transport, scene, args.ros2)
+    bridge = Bridge(config, args.transport, scene, args.ros2, args.camera_fault)
+    if args.camera_fault:
+        log.warning(f"--camera-fault {args.camera_fault}: the camera frames are faulty on purpose (a test aid)")
     where = config.zenoh.endpoint + (f", socketcand {config.can.host}:{config.can.port}" if bridge.can else "")
     log.info(f"serving {config.robot_id} over {args.transport} ({where}), {scene[0]} {scene[1]} seed {scene[2]}, "
              f"{bridge.sim_config.control_hz:g} Hz, command timeout {config.command_timeout_s:g} s")

@@ -247,3 +247,70 @@ parity:
     joint_max_abs_rad: 0.00013401321484707296
     joint_median_abs_rad: 9.258981663151644e-06
     limit_joint_max_abs_rad: 0.005
+camera:
+  source: '4 expert demos rendered by the simulator (pick_place: 2 d0, 1 d1, 1 d2)'
+  frames: 596
+  height_px: 128
+  width_px: 128
+  percentiles:
+  - 1.0
+  - 99.0
+  seen:
+    channel_mean:
+      low:
+      - 182.5721649169922
+      - 158.76717834472657
+      - 125.96652526855469
+      high:
+      - 193.61841735839843
+      - 169.9449493408203
+      - 138.7338409423828
+    channel_std:
+      low:
+      - 40.728659786711354
+      - 33.4102312468254
+      - 30.286255936105427
+      high:
+      - 47.06197306731935
+      - 43.93900094836303
+      - 49.227476731247236
+    sharpness:
+      low: 0.025831842627195973
+      high: 0.03901621843041222
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.08880615234375
+  augmentation:
+    brightness: 0.2
+    contrast: 0.0
+    pixel_noise_std: 4.0
+  accepted:
+    channel_mean:
+      low:
+      - 146.05773193359377
+      - 127.01374267578126
+      - 100.77322021484376
+      high:
+      - 232.3421008300781
+      - 203.93393920898436
+      - 166.48060913085936
+    channel_std:
+      low:
+      - 32.58292782936908
+      - 26.728184997460318
+      - 24.229004748884343
+      high:
+      - 56.615847648377496
+      - 52.87830895792674
+      - 59.20824292333545
+    sharpness:
+      low: 0.025831842627195973
+      high: 0.04751651706732285
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.08880615234375
+  frame_change:
+    mean_abs_median: 1.6115315755208335
+    mean_abs_p99: 4.585287068684901
+    identical_fraction: 0.0
+    identical_run_max_frames: 1
