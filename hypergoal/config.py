@@ -1,8 +1,8 @@
 """The YAML files under ``config/``: one source of truth for every number, each file one typed schema.
 
-``sim.yaml`` (:class:`SimFile`), ``runtime.yaml`` (:class:`RuntimeSettings`) and ``tasks.yaml`` (:class:`TasksFile`)
-are read here; robot descriptions (``hypergoal.robot``) and arm configs (``hypergoal.drivers.arm_config``) next to
-their code. Each schema is also written as JSON Schema into ``docs/schemas/`` (``docs/schemas/make_schemas.py``).
+``sim.yaml`` (:class:`SimFile`), ``runtime.yaml`` (:class:`RuntimeSettings`), ``tasks.yaml`` (:class:`TasksFile`)
+and ``randomize.yaml`` (:class:`RandomizeFile`) are read here; robot descriptions (``hypergoal.robot``) and arm
+configs (``hypergoal.drivers.arm_config``) next to their code. Each schema is also written as JSON Schema into ``docs/schemas/`` (``docs/schemas/make_schemas.py``).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
@@ -237,8 +237,96 @@ def load_tasks_config(path: Path | str | None = None) -> TasksFile:
     return load_config_file(TasksFile, path or config_path("tasks.yaml"), "config/tasks.yaml")
 
 
+#: the table textures the scene is compiled with (``sim_bridge/scene.py`` builds them); ``plain`` is none, the
+#: table's own colour
+TABLE_TEXTURES = ("plain", "mottled", "speckle", "grid", "checker")
+TableTexture = Literal["plain", "mottled", "speckle", "grid", "checker"]
+
+
+@dataclass(frozen=True)
+class LightRanges:
+    """Per-episode ranges of the scene's lights (the key and fill lights and the headlight)."""
+
+    yaw_rad: float = spec("the lights turn about the vertical through the table centre by +- this [rad]", ge=0,
+                          le=3.1416)
+    pitch_rad: float = spec("... and tilt about the horizontal y axis through it by +- this [rad]", ge=0, le=0.5)
+    intensity_gain: tuple[float, float] = spec("the key and fill lights' diffuse intensity gain [lo, hi]",
+                                               items_ge=0)
+    headlight_gain: tuple[float, float] = spec("the headlight's ambient and diffuse gain [lo, hi]", items_ge=0)
+    colour_temperature: float = spec("every light's red is scaled by 1 + t and its blue by 1 - t, t drawn from +- "
+                                     "this (warmer or cooler light)", ge=0, le=0.5)
+
+    def check(self) -> None:
+        for name in ("intensity_gain", "headlight_gain"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise Invalid(name, f"must be [lo, hi] with lo <= hi, got [{lo:g}, {hi:g}]")
+
+
+@dataclass(frozen=True)
+class TableRanges:
+    """Per-episode table look: one of the compiled textures and a colour around the table's own."""
+
+    textures: tuple[TableTexture, ...] = spec(f"textures drawn from, uniformly ({', '.join(TABLE_TEXTURES)})",
+                                              min_items=1, max_items=len(TABLE_TEXTURES))
+    value_gain: tuple[float, float] = spec("the table colour's brightness gain [lo, hi]", items_ge=0)
+    saturation_gain: tuple[float, float] = spec("the table colour's saturation gain [lo, hi] (0: grey, 1: as "
+                                                "compiled)", items_ge=0)
+
+    def check(self) -> None:
+        for name in ("value_gain", "saturation_gain"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise Invalid(name, f"must be [lo, hi] with lo <= hi, got [{lo:g}, {hi:g}]")
+        if self.saturation_gain[1] > 2:
+            raise Invalid("saturation_gain", f"must be at most 2, got {self.saturation_gain[1]:g}")
+
+
+@dataclass(frozen=True)
+class CameraRanges:
+    """Per-episode camera pose offset, uniform per axis."""
+
+    pos_m: float = spec("position offset bound per axis [m]", ge=0, le=0.1)
+    rot_rad: float = spec("rotation bound per axis-angle component [rad]", ge=0, le=0.2)
+
+
+@dataclass(frozen=True)
+class RandomizeLevel:
+    """One level of ``config/randomize.yaml``: what each episode's scene draws, and within which ranges."""
+
+    light: LightRanges = spec("the lights")
+    table: TableRanges = spec("the table")
+    camera: CameraRanges = spec("the camera pose")
+
+    def is_identity(self) -> bool:
+        """Whether every draw of this level leaves the scene as compiled."""
+        light, table, cam = self.light, self.table, self.camera
+        return (light.yaw_rad == light.pitch_rad == light.colour_temperature == 0
+                and light.intensity_gain == light.headlight_gain == table.value_gain == table.saturation_gain
+                == (1.0, 1.0) and table.textures == ("plain",) and cam.pos_m == cam.rot_rad == 0)
+
+
+@dataclass(frozen=True)
+class RandomizeFile:
+    """``config/randomize.yaml``: the scene randomisation levels of ``hypergoal-collect --randomize`` and
+    ``hypergoal-sim goal --randomize``; ``none`` must leave the scene as compiled."""
+
+    levels: dict[str, RandomizeLevel] = spec("name -> level", pattern=r"[a-z][a-z0-9_]{0,31}", min_items=1)
+
+    def check(self) -> None:
+        if "none" not in self.levels or not self.levels["none"].is_identity():
+            raise Invalid("levels", "must hold a level none that leaves the scene as compiled (zero ranges, gains "
+                                    "[1, 1], textures [plain])")
+
+
+def load_randomize_config(path: Path | str | None = None) -> RandomizeFile:
+    """Load and validate ``config/randomize.yaml`` (or ``path``)."""
+    return load_config_file(RandomizeFile, path or config_path("randomize.yaml"), "config/randomize.yaml")
+
+
 def schema_documents() -> dict[str, tuple[type, str]]:
     """docs/schemas/ file name -> (schema dataclass, title) of the config files this module reads."""
     return {"sim.schema.json": (SimFile, "hypergoal config/sim.yaml"),
             "runtime.schema.json": (RuntimeSettings, "hypergoal config/runtime.yaml"),
-            "tasks.schema.json": (TasksFile, "hypergoal config/tasks.yaml")}
+            "tasks.schema.json": (TasksFile, "hypergoal config/tasks.yaml"),
+            "randomize.schema.json": (RandomizeFile, "hypergoal config/randomize.yaml")}

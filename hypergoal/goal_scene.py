@@ -10,12 +10,14 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from hypergoal.config import IMAGE_SIDE_MAX_PX, load_tasks_config
+from hypergoal.config import IMAGE_SIDE_MAX_PX, TableTexture, load_tasks_config
 from hypergoal.errors import HypergoalError
 from hypergoal.schema import Invalid, parse, spec
 
 GOAL_JSON_MAX_BYTES = 256 * 1024
 TASK_NAME_PATTERN = r"[a-z][a-z0-9_]{0,31}"
+#: the largest goal index (``target``) a goal.json may name
+GOAL_INDEX_MAX = 255
 
 
 class GoalInputError(HypergoalError):
@@ -41,6 +43,33 @@ class GoalCamera:
 
 
 @dataclass(frozen=True)
+class SceneDraw:
+    """One episode's scene randomisation (``config/randomize.yaml``, ``sim_bridge/randomize.py``): every drawn
+    value, so the scene can be rendered again from it. Stored as JSON in a demo's ``scene_draw`` attribute and in
+    goal.json's ``scene_draw``."""
+
+    level: str = spec("the level of config/randomize.yaml it was drawn at", pattern=r"[a-z][a-z0-9_]{0,31}")
+    light_yaw_rad: float = spec("the key and fill lights turned about the vertical through the table centre [rad]",
+                                ge=-3.1416, le=3.1416)
+    light_pitch_rad: float = spec("... and tilted about the horizontal y axis through it [rad]", ge=-0.5, le=0.5)
+    light_intensity_gain: float = spec("gain on the key and fill lights' diffuse intensity", ge=0, le=10)
+    headlight_gain: float = spec("gain on the headlight's ambient and diffuse intensity", ge=0, le=10)
+    light_colour_temperature: float = spec("every light's red scaled by 1 + this, its blue by 1 - this",
+                                           ge=-0.5, le=0.5)
+    table_texture: TableTexture = spec("the table's texture (plain: none)")
+    table_value_gain: float = spec("gain on the table colour's brightness", ge=0, le=10)
+    table_saturation_gain: float = spec("gain on the table colour's saturation (0: grey)", ge=0, le=2)
+    camera_offset_m: tuple[float, float, float] = spec("camera position offset, world frame [m]")
+    camera_rotation_rad: tuple[float, float, float] = spec("camera rotation, axis-angle vector in the world frame "
+                                                           "[rad]")
+
+    def check(self) -> None:
+        for name in ("camera_offset_m", "camera_rotation_rad"):
+            if max(abs(v) for v in getattr(self, name)) > 1:
+                raise Invalid(name, f"must be within [-1, 1] per axis, got {list(getattr(self, name))}")
+
+
+@dataclass(frozen=True)
 class GoalScene:
     """``goal.json``: task, difficulty and seed of the scene; the rest describes it for people and tools."""
 
@@ -48,13 +77,19 @@ class GoalScene:
     task: str = spec("task name (hypergoal-sim goal --task)", pattern=TASK_NAME_PATTERN)
     difficulty: str = spec("difficulty level of config/tasks.yaml (d0, d1, d2)", pattern=r"d[0-9]{1,2}")
     seed: int = spec("scene seed", ge=0, lt=2**63)
-    target: int | None = spec("which of the two goal candidates the expert completes", default=None, ge=0, le=1)
+    target: int | None = spec("which of the task's goal candidates the expert completes (0 or 1; tabletop: the "
+                              "index of its goal)", default=None, ge=0, le=GOAL_INDEX_MAX)
+    goal: dict[str, str] | None = spec("the goal drawn, for a task with a mixture of goals (tabletop): kind -> "
+                                       "pick_place, stack, sweep or drawer, and its objects by role",
+                                       default=None, pattern=r"[a-z_]{1,16}", min_items=1, max_items=8)
     poses: dict[str, tuple[float, float, float]] | None = spec(
         "object name -> (x [m], y [m], yaw [rad]) on the table", default=None, pattern=r"[A-Za-z0-9_]{1,64}",
         max_items=64)
     camera: GoalCamera | None = spec("the camera the goal image was rendered with", default=None)
     image: str | None = spec("the goal image's file name", default=None)
     expert_steps: int | None = spec("control ticks the scripted expert took", default=None, ge=0)
+    scene_draw: SceneDraw | None = spec("the scene randomisation the goal image was rendered under "
+                                        "(hypergoal-sim goal --randomize); absent: none", default=None)
 
     def check(self) -> None:
         known = difficulty_names()

@@ -2,6 +2,8 @@
 
 ``hypergoal-sim goal``  writes the goal image of a scene (the expert's final frame) and ``goal.json`` beside it.
 ``hypergoal-sim demo``  runs the scripted expert on a scene and writes an MP4 of the front camera.
+Both take ``--randomize LEVEL`` (``config/randomize.yaml``): the scene's lights, table and camera pose drawn from the
+seed (or from ``--randomize-seed``); goal.json records the draw.
 """
 
 from __future__ import annotations
@@ -27,6 +29,16 @@ from hypergoal.sim_bridge.tasks import DIFFICULTIES, TASKS
 DEMO_UPSCALE = 4  # the demo video shows each camera pixel as a DEMO_UPSCALE x DEMO_UPSCALE block
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {value}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     p = make_parser("hypergoal-sim", "The simulated tabletop's own commands.",
                     codes=(EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_EXPERT_FAILED),
@@ -43,6 +55,11 @@ def parser() -> argparse.ArgumentParser:
                        help="scene randomisation: d0 fixed layout, d1 and d2 wider (default d0)")
         s.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
         s.add_argument("--out", type=Path, required=True, help=f"{'PNG' if name == 'goal' else 'MP4'} file to write")
+        s.add_argument("--randomize", metavar="LEVEL", default=None,
+                       help="render the scene under a randomisation: lights, table texture and colour, camera pose "
+                            "(a level of config/randomize.yaml: none, standard, strong; default: off)")
+        s.add_argument("--randomize-seed", type=_seed, default=None, metavar="N",
+                       help="draw the randomisation from N instead of --seed: the same layout under another draw")
         s.add_argument("--force", action="store_true", help="overwrite existing output files")
         add_common_options(s)
     return p
@@ -67,14 +84,24 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
-    """Run the expert on the scene, write its final frame to ``out`` (PNG) and the scene and camera to the
-    ``.json`` file beside it; returns the summary (see ``--json``)."""
-    from hypergoal.sim_bridge.episode import run_expert_episode
+def _sim_arm(randomize: str | None, randomize_seed: int | None):
+    """A SimArm with scene randomisation ``randomize``, drawn from ``randomize_seed`` when given (else each
+    episode's seed)."""
     from hypergoal.sim_bridge.sim_arm import SimArm
 
+    if randomize is None and randomize_seed is not None:
+        raise HypergoalError("--randomize-seed needs --randomize LEVEL; add it (e.g. --randomize standard).")
+    return SimArm(randomize=randomize, randomize_seed=randomize_seed)
+
+
+def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False,
+               randomize: str | None = None, randomize_seed: int | None = None) -> dict:
+    """Run the expert on the scene, write its final frame to ``out`` (PNG) and the scene and camera (and the scene
+    randomisation, with ``randomize``) to the ``.json`` file beside it; returns the summary (see ``--json``)."""
+    from hypergoal.sim_bridge.episode import run_expert_episode
+
     _check_out(out, force, ".png")
-    with SimArm() as arm:
+    with _sim_arm(randomize, randomize_seed) as arm:
         ep = run_expert_episode(arm, task, difficulty, seed)
         camera = arm.cfg.camera
         scene = arm.scene.to_json()
@@ -87,20 +114,24 @@ def write_goal(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
                                 "fovy_deg": camera.fovy_deg, "pos_m": list(camera.pos_m),
                                 "lookat_m": list(camera.lookat_m)},
             "image": out.name, "expert_steps": ep.num_samples}
+    if ep.scene_draw is not None:
+        meta["scene_draw"] = ep.scene_draw
     goal = parse(GoalScene, meta, what="the goal.json being written", hint="report this", error=HypergoalError)
     _atomic_write(out, png.tobytes())
     _atomic_write(out.with_suffix(".json"), (json.dumps(to_plain(goal), indent=2) + "\n").encode())
-    return {"out": str(out), "json": str(out.with_suffix(".json")), **scene, "expert_steps": ep.num_samples}
+    return {"out": str(out), "json": str(out.with_suffix(".json")), **scene, "expert_steps": ep.num_samples,
+            "scene_draw": ep.scene_draw}
 
 
-def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False) -> dict:
-    """Run the expert on the scene and write the camera frames (upscaled ``DEMO_UPSCALE`` times) as an MP4 (VP9,
-    plays in a web browser) at the control rate; returns the summary (see ``--json``)."""
+def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool = False,
+               randomize: str | None = None, randomize_seed: int | None = None) -> dict:
+    """Run the expert on the scene (under the scene randomisation ``randomize``) and write the camera frames
+    (upscaled ``DEMO_UPSCALE`` times) as an MP4 (VP9, plays in a web browser) at the control rate; returns the
+    summary (see ``--json``)."""
     from hypergoal.sim_bridge.episode import run_expert_episode
-    from hypergoal.sim_bridge.sim_arm import SimArm
 
     _check_out(out, force, ".mp4")
-    with SimArm() as arm:
+    with _sim_arm(randomize, randomize_seed) as arm:
         ep = run_expert_episode(arm, task, difficulty, seed)
         fps = arm.cfg.control_hz
     tmp = out.with_name(f".{out.name}.partial.mp4")
@@ -109,18 +140,20 @@ def write_demo(task: str, difficulty: str, seed: int, out: Path, *, force: bool 
     write_video(tmp, (np.kron(frame, block) for frame in ep.images), fps, (DEMO_UPSCALE * w, DEMO_UPSCALE * h))
     os.replace(tmp, out)
     return {"out": str(out), "task": task, "difficulty": difficulty, "seed": seed, "success": ep.succeeded,
-            "steps": ep.num_samples}
+            "steps": ep.num_samples, "scene_draw": ep.scene_draw}
 
 
 def _main(argv: list[str] | None) -> int:
     args = parse_args(parser(), argv)
     if args.command == "goal":
-        s = write_goal(args.task, args.difficulty, args.seed, args.out, force=args.force)
+        s = write_goal(args.task, args.difficulty, args.seed, args.out, force=args.force, randomize=args.randomize,
+                       randomize_seed=args.randomize_seed)
         lines = [(f"goal of {args.task} {args.difficulty} seed {args.seed} (target {s['target']}) -> {s['out']}, "
                   f"{s['json']}")]
         print_summary(lines, s, args.json)
         return EXIT_OK
-    s = write_demo(args.task, args.difficulty, args.seed, args.out, force=args.force)
+    s = write_demo(args.task, args.difficulty, args.seed, args.out, force=args.force, randomize=args.randomize,
+                   randomize_seed=args.randomize_seed)
     verdict = "succeeded" if s["success"] else "FAILED"
     line = (f"expert {verdict} on {args.task} {args.difficulty} seed {args.seed} in {s['steps']} steps; "
             f"video -> {s['out']}")

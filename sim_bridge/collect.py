@@ -2,8 +2,9 @@
 
 Seeds ``seed, seed + 1, ...`` are tried in order; an expert episode that fails its task is discarded and counted,
 never stored. Demo K is always the K-th successful seed, whatever the number of workers (local processes, or Ray
-tasks with ``--ray ADDRESS``), so the same command gives the same file. Ctrl-C leaves a valid file holding the demos
-finished so far (or nothing when there are none).
+tasks with ``--ray ADDRESS``), so the same command gives the same file. ``--randomize LEVEL`` draws each episode's
+lights, table and camera pose from its seed (``config/randomize.yaml``) and stores the draw with the demo. Ctrl-C
+leaves a valid file holding the demos finished so far (or nothing when there are none).
 """
 
 from __future__ import annotations
@@ -73,15 +74,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--miss-fraction", type=_fraction, default=0.0, metavar="F",
                    help="fraction of demos whose first grasp closes beside the object (expert.miss_offset_m) and "
                         "is then retried; those missed actions are stored with imitate = 0 (default 0)")
+    p.add_argument("--randomize", metavar="LEVEL", default=None,
+                   help="scene randomisation per episode, drawn from its seed: lights, table texture and colour, "
+                        "camera pose (a level of config/randomize.yaml: none, standard, strong); each demo's draw "
+                        "is stored in its scene_draw attribute (default: off, the scene as compiled)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out")
     return p
 
 
-def _init_worker() -> None:
+def _init_worker(randomize: str | None = None) -> None:
     global _ARM
     from hypergoal.sim_bridge.sim_arm import SimArm
 
-    _ARM = SimArm()
+    _ARM = SimArm(randomize=randomize)
 
 
 def _run(job: tuple[str, str, int, float, float]):
@@ -107,22 +112,27 @@ def _sigint_deferred():
 
 def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *,
             workers: int | None = DEFAULT_WORKERS, ray_address: str | None = None, action_noise_rad: float = 0.0,
-            miss_fraction: float = 0.0, force: bool = False, progress: bool = True) -> dict:
+            miss_fraction: float = 0.0, randomize: str | None = None, force: bool = False,
+            progress: bool = True) -> dict:
     """Collect ``episodes`` successful demos into ``out``; returns the summary (see ``--json``). With
     ``ray_address`` the episodes run as Ray tasks, ``workers`` of them in flight (None: one per CPU of the
-    cluster); without, ``workers`` processes (None: DEFAULT_WORKERS)."""
+    cluster); without, ``workers`` processes (None: DEFAULT_WORKERS). ``randomize``: a level of
+    ``config/randomize.yaml`` (None: off); an unknown level is a UsageError before anything is written."""
     from tqdm import tqdm
 
     from hypergoal.config import load_sim_config
     from hypergoal.sim_bridge.dataset import DemoWriter
+    from hypergoal.sim_bridge.randomize import load_level
 
+    if randomize is not None:
+        load_level(randomize)  # an unknown level is told before anything is written
     if ray_address is not None:
         import_ray()  # a missing install is told before anything is written
     cfg = load_sim_config()
     env_args = {"env_name": task, "type": "hypergoal_mujoco", "env_kwargs": {
         "task": task, "difficulty": difficulty, "control_hz": cfg.control_hz, "camera": cfg.camera.name,
         "image_size": [cfg.camera.height_px, cfg.camera.width_px], "action_noise_rad": action_noise_rad,
-        "miss_fraction": miss_fraction, "miss_offset_m": cfg.expert.miss_offset_m}}
+        "miss_fraction": miss_fraction, "miss_offset_m": cfg.expert.miss_offset_m, "randomize": randomize}}
     writer = DemoWriter(out, env_args, force=force, split_seed=seed)
     max_attempts = MAX_ATTEMPTS_PER_DEMO * episodes + EXTRA_ATTEMPTS
     jobs = [(task, difficulty, s, action_noise_rad, miss_fraction) for s in range(seed, seed + max_attempts)]
@@ -134,7 +144,8 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *,
         workers = min(workers or DEFAULT_WORKERS, episodes)
     bar = None
     try:
-        with ordered_map(_run, jobs, initializer=_init_worker, workers=workers, ray_address=ray_address) as demos:
+        with ordered_map(_run, jobs, initializer=_init_worker, initargs=(randomize,), workers=workers,
+                         ray_address=ray_address) as demos:
             bar = tqdm(total=episodes, desc=f"{task} {difficulty}", unit="demo", disable=not progress,
                        file=sys.stderr)
             for ep in demos:
@@ -160,6 +171,7 @@ def collect(task: str, difficulty: str, episodes: int, seed: int, out: Path, *,
             bar.close()
     summary = _finish(writer, task, difficulty, episodes, seed, attempted, discarded, interrupted,
                       time.monotonic() - start, action_noise_rad)
+    summary["randomize"] = randomize
     if not interrupted:  # after a Ctrl-C the process is on its way out; later presses stay ignored
         signal.signal(signal.SIGINT, sigint_handler)
     return summary
@@ -191,7 +203,8 @@ def _main(argv: list[str] | None) -> int:
     try:
         summary = collect(args.task, args.difficulty, args.episodes, args.seed, args.out,
                           workers=args.workers, ray_address=args.ray,
-                          action_noise_rad=args.action_noise, miss_fraction=args.miss_fraction, force=args.force)
+                          action_noise_rad=args.action_noise, miss_fraction=args.miss_fraction,
+                          randomize=args.randomize, force=args.force)
     except KeyboardInterrupt:
         print("interrupted before any demo finished; nothing was written.", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -2,7 +2,9 @@
 
 ``data/demo_K/obs/<key>`` per frame, ``data/demo_K/actions`` (T, 8), ``rewards`` (T,) (1 where the task is done),
 ``dones`` (T,) (1 on the last frame), ``imitate`` (T,) uint8 (0 for the actions of a demonstrated missed grasp,
-which training skips), attrs ``num_samples``, ``seed``, ``target``, ``missed_grasp``; env metadata as JSON in
+which training skips), attrs ``num_samples``, ``seed``, ``target``, ``missed_grasp`` and, for a demo collected
+with ``--randomize``, ``scene_draw`` (JSON, :class:`hypergoal.goal_scene.SceneDraw`), and for a task with a
+mixture of goals (tabletop) ``goal_kind`` and ``goal`` (JSON: kind and objects); env metadata as JSON in
 ``data.attrs["env_args"]``; ``mask/train`` and ``mask/valid`` list demo names (a ``VALID_FRACTION`` of them
 valid). The file is written under a temporary name and renamed into place by :meth:`DemoWriter.close`, so a reader
 never sees a half-written file.
@@ -18,7 +20,10 @@ from typing import Any
 import h5py
 import numpy as np
 
+from hypergoal.errors import HypergoalError
+from hypergoal.goal_scene import SceneDraw
 from hypergoal.partial_file import open_partial
+from hypergoal.schema import parse
 from hypergoal.sim_bridge.episode import Episode
 
 IMAGE_KEY = "agentview_image"
@@ -46,6 +51,10 @@ class DemoWriter:
         grp.attrs.update({"num_samples": ep.num_samples, "seed": ep.seed, "target": ep.target, "task": ep.task,
                           "difficulty": ep.difficulty, "action_noise_rad": ep.action_noise_rad,
                           "missed_grasp": ep.miss_offset_m is not None})
+        if ep.scene_draw is not None:
+            grp.attrs["scene_draw"] = json.dumps(ep.scene_draw, sort_keys=True)
+        if ep.goal is not None:  # a task with a mixture of goals (tabletop): the goal drawn
+            grp.attrs.update({"goal_kind": ep.goal["kind"], "goal": json.dumps(ep.goal, sort_keys=True)})
         grp.create_dataset("actions", data=ep.actions)
         grp.create_dataset("rewards", data=ep.success.astype(np.float32))
         grp.create_dataset("dones", data=(np.arange(ep.num_samples) == ep.num_samples - 1).astype(np.uint8))
@@ -86,3 +95,17 @@ class DemoWriter:
             self.file.close()
         finally:
             self.tmp_path.unlink(missing_ok=True)
+
+
+def read_scene_draw(demo: h5py.Group) -> SceneDraw | None:
+    """The scene randomisation demo group ``demo`` was rendered under, validated by its schema; None for a demo
+    collected without ``--randomize``. A malformed attribute is a HypergoalError in one sentence."""
+    raw = demo.attrs.get("scene_draw")
+    if raw is None:
+        return None
+    where = f"the scene_draw attribute of {demo.file.filename}:{demo.name}"
+    try:
+        value = json.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise HypergoalError(f"{where} is not valid JSON; collect the demo again.") from None
+    return parse(SceneDraw, value, what=where, hint="collect the demo again", error=HypergoalError)

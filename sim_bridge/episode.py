@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hypergoal.sim_bridge.expert import Expert
+from hypergoal.sim_bridge.randomize import to_json
 from hypergoal.sim_bridge.sim_arm import SimArm
 
 #: second seed component of the DART noise stream, so it is independent of the scene drawn from ``seed``
@@ -25,7 +26,9 @@ class Episode:
     observation t, except the last, which is judged after the last action; imitate (T,) bool, False for the
     actions of a deliberately missed grasp (see :class:`Expert`). ``target`` is the scene's goal candidate (0 or
     1); ``action_noise_rad`` the DART sigma the demo was run with; ``miss_offset_m`` [m] the signed offset of the
-    missed first grasp along the hand's x axis, or None.
+    missed first grasp along the hand's x axis, or None; ``scene_draw`` the scene randomisation the frames were
+    rendered under (``SimArm(randomize=...)``, :func:`hypergoal.sim_bridge.randomize.to_json`), or None;
+    ``goal`` the goal drawn (``kind`` and its objects) for a task with a mixture of goals (tabletop), else None.
     """
 
     task: str
@@ -43,6 +46,8 @@ class Episode:
     success: np.ndarray
     imitate: np.ndarray
     miss_offset_m: float | None = None
+    scene_draw: dict | None = None
+    goal: dict[str, str] | None = None
 
     @property
     def succeeded(self) -> bool:
@@ -69,7 +74,8 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
     executes target + N(0, sigma) per joint (DART); the stored action is always the clean target; the noise stream
     is seeded by ``seed`` too. With probability ``miss_fraction`` (drawn from ``seed``) the expert first closes
     the gripper ``expert.miss_offset_m`` beside the object and then recovers (tasks without a grasp are unchanged).
-    ``record_images=False`` skips rendering (the physics is identical) for success statistics."""
+    ``record_images=False`` skips rendering (the physics is identical) for success statistics. The arm's scene
+    randomisation (``SimArm(randomize=...)``) changes only what the camera sees, never the actions."""
     obs = arm.reset(task, difficulty, seed, render=record_images)
     miss_offset_m = miss_offset_for(seed, miss_fraction, arm.cfg.expert.miss_offset_m)
     expert = Expert(arm, arm.task.plan(arm.model, arm.data, arm.scene), miss_offset_m=miss_offset_m)
@@ -107,4 +113,5 @@ def run_expert_episode(arm: SimArm, task: str, difficulty: str, seed: int, actio
                    gripper=arrays["gripper"].astype(np.float32), eef_pos=arrays["eef_pos"].astype(np.float32),
                    object_pos=arrays["object_pos"].astype(np.float32), grasp=arrays["grasp"].astype(np.float32),
                    success=arrays["success"].astype(bool), imitate=arrays["imitate"].astype(bool),
-                   miss_offset_m=miss_offset_m)
+                   miss_offset_m=miss_offset_m,
+                   scene_draw=None if arm.scene_draw is None else to_json(arm.scene_draw), goal=arm.scene.goal)

@@ -11,8 +11,26 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from hypergoal.config import SimConfig
+from hypergoal.config import TABLE_TEXTURES, SimConfig
 from hypergoal.sim_bridge import constants as C
+
+#: the table's colour as compiled (RGBA, 0-1)
+TABLE_RGBA = (0.62, 0.52, 0.4, 1.0)
+#: the table's procedural textures, compiled into every scene as materials ``table_<name>`` and left unused until
+#: ``sim_bridge/randomize.py`` puts one on the table; the table's RGBA tints them. name -> (texture attributes,
+#: texture repeats over the table top)
+TABLE_TEXTURE_SPECS: dict[str, tuple[dict, tuple[float, float]]] = {
+    "mottled": ({"builtin": mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, "rgb1": [1, 1, 1], "rgb2": [0.86, 0.86, 0.86],
+                 "width": 64, "height": 64}, (4, 4)),
+    "speckle": ({"builtin": mujoco.mjtBuiltin.mjBUILTIN_FLAT, "rgb1": [1, 1, 1], "rgb2": [1, 1, 1],
+                 "mark": mujoco.mjtMark.mjMARK_RANDOM, "random": 0.05, "markrgb": [0.6, 0.6, 0.6],
+                 "width": 128, "height": 128}, (4, 4)),
+    "grid": ({"builtin": mujoco.mjtBuiltin.mjBUILTIN_FLAT, "rgb1": [1, 1, 1], "rgb2": [1, 1, 1],
+              "mark": mujoco.mjtMark.mjMARK_EDGE, "markrgb": [0.7, 0.7, 0.7], "width": 64, "height": 64}, (4, 4)),
+    "checker": ({"builtin": mujoco.mjtBuiltin.mjBUILTIN_CHECKER, "rgb1": [1, 1, 1], "rgb2": [0.82, 0.82, 0.82],
+                 "width": 64, "height": 64}, (4, 4)),
+}
+assert set(TABLE_TEXTURE_SPECS) | {"plain"} == set(TABLE_TEXTURES), "config.TABLE_TEXTURES names the textures built"
 
 _ROBOT_XML = """
 <mujoco model="hypergoal_tabletop">
@@ -51,7 +69,8 @@ def _load_robot_spec(low_poly: bool) -> mujoco.MjSpec:
 
 
 def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
-    """Physics options, rendering quality, floor, table, lights and the front camera."""
+    """Physics options, rendering quality, floor, table (and its unused texture materials), lights and the front
+    camera."""
     spec.option.timestep = cfg.sim_dt_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.quality.shadowsize = cfg.shadow_size_px
@@ -68,7 +87,11 @@ def _add_stage(spec: mujoco.MjSpec, cfg: SimConfig) -> None:
     hx, hy = C.TABLE_HALF_SIZE_M
     ht = C.TABLE_HALF_THICKNESS_M
     world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, ht], pos=[cx, cy, -ht],
-                   rgba=[0.62, 0.52, 0.4, 1], friction=[C.TABLE_FRICTION, 0.005, 0.0001])
+                   rgba=list(TABLE_RGBA), friction=[C.TABLE_FRICTION, 0.005, 0.0001])
+    for name, (texture, repeat) in TABLE_TEXTURE_SPECS.items():
+        spec.add_texture(name=f"table_{name}", type=mujoco.mjtTexture.mjTEXTURE_2D, **texture)
+        material = spec.add_material(name=f"table_{name}", texrepeat=list(repeat), rgba=list(TABLE_RGBA))
+        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"table_{name}"
     world.add_light(name="key", pos=[0.9, -0.6, 1.8], dir=[-0.3, 0.35, -1], castshadow=True,
                     diffuse=[0.6, 0.6, 0.6], specular=[0.1, 0.1, 0.1])
     world.add_light(name="fill", pos=[0.9, 0.8, 1.5], dir=[-0.3, -0.4, -1], castshadow=False,

@@ -11,6 +11,7 @@ from hypergoal.config import SimConfig, load_sim_config
 from hypergoal.perturbations import CameraPerturbation, PhotometricDraw, degrade, draw_photometric
 from hypergoal.robot import RobotDescription, load_robot
 from hypergoal.sim_bridge import constants as C
+from hypergoal.sim_bridge import randomize as scene_randomization
 from hypergoal.sim_bridge.arm_limits import MotionLimiter
 from hypergoal.sim_bridge.scene import build_model
 from hypergoal.sim_bridge.tasks import Scene, Task, check_difficulty, get_task
@@ -38,11 +39,14 @@ class SimArm:
 
     ``reset(task, difficulty, seed)`` builds (once per task) and randomises the scene; ``apply`` sets joint targets
     (through ``limiter``, the arm's own joint range and rate limits) and advances one control period; ``observe``
-    renders the front camera.
+    renders the front camera. ``randomize``: a level of ``config/randomize.yaml`` drawn per episode from its seed
+    (or from ``randomize_seed`` for every episode; lights, table, camera pose; ``sim_bridge/randomize.py``), its
+    draw in :attr:`scene_draw`; None: the scene as compiled.
     """
 
     def __init__(self, *, sim_config: SimConfig | None = None, robot: RobotDescription | None = None,
-                 camera_perturbation: CameraPerturbation | None = None, camera_rng_stream: int = CAMERA_RNG_STREAM):
+                 camera_perturbation: CameraPerturbation | None = None, camera_rng_stream: int = CAMERA_RNG_STREAM,
+                 randomize: str | None = None, randomize_seed: int | None = None):
         self.cfg = sim_config or load_sim_config()
         self.robot = robot or load_robot("panda")
         self.perturbation = camera_perturbation or CameraPerturbation()
@@ -55,6 +59,10 @@ class SimArm:
         self.scene: Scene | None = None
         self._camera_rng = np.random.default_rng(0)
         self._photometric = PhotometricDraw()
+        if randomize is not None:
+            scene_randomization.load_level(randomize)  # an unknown level is told here, before any episode
+        self.randomize, self.randomize_seed = randomize, randomize_seed
+        self.scene_draw: scene_randomization.SceneDraw | None = None
 
     # -- scene -------------------------------------------------------------------------------------------------
     def reset(self, task: str, difficulty: str, seed: int, *, render: bool = True) -> Observation:
@@ -70,6 +78,7 @@ class SimArm:
             renderer = mujoco.Renderer(model, self.cfg.camera.height_px, self.cfg.camera.width_px)
             self._models[task] = (model, data, renderer, (model.cam_pos.copy(), model.cam_quat.copy()))
         self.model, self.data, self._renderer, self._camera_home = self._models[task]
+        scene_randomization.restore(self.model)  # the last episode's draw, before the camera is set again
         self._arm_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.ARM_JOINTS])
         self._finger_qadr = np.array([self.model.joint(j).qposadr[0] for j in C.FINGER_JOINTS])
         self._arm_act = np.array([self.model.actuator(a).id for a in C.ARM_ACTUATORS])
@@ -84,6 +93,10 @@ class SimArm:
         self.data.qpos[self._finger_qadr] = C.FINGER_TRAVEL_M
         self.task.apply(self.model, self.data, self.scene)
         self._set_camera(seed)
+        self.scene_draw = (None if self.randomize is None else scene_randomization.episode_draw(
+            self.randomize, seed if self.randomize_seed is None else self.randomize_seed))
+        if self.scene_draw is not None:
+            scene_randomization.apply(self.model, self.scene_draw)
         self.limiter.reset(self.robot.home_rad)
         self._set_ctrl(self.limiter.applied_rad, 1.0)
         mujoco.mj_forward(self.model, self.data)

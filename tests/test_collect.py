@@ -40,6 +40,7 @@ def test_hdf5_has_the_robomimic_layout(demos):
         data = f["data"]
         env = json.loads(data.attrs["env_args"])
         assert env["env_kwargs"]["task"] == "pick_place" and env["env_kwargs"]["action_noise_rad"] == 0.03
+        assert env["env_kwargs"]["randomize"] is None and summary["randomize"] is None
         assert json.loads(data.attrs["object_pos_names"]) == ["cube", "plate_a", "plate_b"]
         names = sorted(data.keys(), key=lambda n: int(n.split("_")[1]))
         assert names == ["demo_0", "demo_1", "demo_2"]
@@ -55,6 +56,7 @@ def test_hdf5_has_the_robomimic_layout(demos):
             assert obs["eef_pos"].shape == (t, 3) and obs["object_pos"].shape == (t, 9)
             assert obs["grasp"][:].max() == 1.0  # the cube was held at some point
             assert demo["rewards"][-1] == 1.0 and demo["dones"][-1] == 1
+            assert "scene_draw" not in demo.attrs  # only with --randomize
         assert data.attrs["total"] == total == summary["samples"]
         train = {n.decode() for n in f["mask/train"][:]}
         valid = {n.decode() for n in f["mask/valid"][:]}
