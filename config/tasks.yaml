@@ -7,3 +7,7 @@ difficulties:
   d2: {position_jitter_m: 0.08, yaw_jitter_rad: 0.8, mirror_layout: true}
 # Minimal distance between object centres after jitter [m]; resampled until it holds.
 min_separation_m: 0.11
+# tabletop: one scene with every task's objects; each seed draws a goal kind with these relative weights, then the
+# goal's objects uniformly (sim_bridge/tasks/tabletop.py).
+tabletop:
+  goal_mixture: {pick_place: 1.0, stack: 1.0, sweep: 1.0, drawer: 1.0}

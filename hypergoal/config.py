@@ -225,11 +225,25 @@ class DifficultyLevel:
 
 
 @dataclass(frozen=True)
+class TabletopSettings:
+    """The tabletop task's goal mixture (``sim_bridge/tasks/tabletop.py``)."""
+
+    goal_mixture: dict[str, float] = spec(
+        "goal kind (pick_place, stack, sweep, drawer) -> relative weight of drawing it; a kind left out is never "
+        "drawn", pattern=r"pick_place|stack|sweep|drawer", min_items=1, items_ge=0)
+
+    def check(self) -> None:
+        if not sum(self.goal_mixture.values()) > 0:
+            raise Invalid("goal_mixture", f"must give some kind a weight above 0, got {dict(self.goal_mixture)}")
+
+
+@dataclass(frozen=True)
 class TasksFile:
     """``config/tasks.yaml``: scene randomisation per difficulty (as MimicGen's D0/D1/D2)."""
 
     difficulties: dict[str, DifficultyLevel] = spec("name -> level", pattern=r"d[0-9]{1,2}", min_items=1)
     min_separation_m: float = spec("minimal distance between object centres after jitter [m]", gt=0, le=1)
+    tabletop: TabletopSettings = spec("the tabletop task (one scene, a mixture of goals)")
 
 
 def load_tasks_config(path: Path | str | None = None) -> TasksFile:

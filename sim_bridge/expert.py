@@ -364,3 +364,77 @@ class Expert:
         self.q = self.home.copy()
         pos, rot = self.ik.forward(self.q)
         self.pos, self.yaw = pos, math.atan2(rot[1, 0], rot[0, 0])
+
+
+@dataclass(frozen=True)
+class PushGeometry:
+    """How a closed gripper pushes an object with its broad side (heights are TCP heights above the table) [m]:
+    ``hover_z_m`` travel height, ``push_z_m`` pushing height, ``pusher_half_m`` how far the pushing face reaches
+    from the TCP, ``object_half_m`` the object's half side, ``approach_gap_m`` free space before a stroke starts,
+    ``retreat_m`` back-off along the stroke before lifting, ``done_m`` the object centre this close to the goal
+    stops the pushing; ``speed_m_s`` [m/s] the stroke speed; ``max_strokes`` strokes at most."""
+
+    hover_z_m: float
+    push_z_m: float
+    pusher_half_m: float
+    object_half_m: float
+    approach_gap_m: float
+    retreat_m: float
+    done_m: float
+    speed_m_s: float
+    max_strokes: int
+
+
+def _segment_clearance_m(start: np.ndarray, end: np.ndarray, point: np.ndarray) -> float:
+    """Distance [m] from ``point`` (2,) to the segment ``start``-``end`` (each (2,))."""
+    d = end - start
+    u = 0.0 if float(d @ d) < 1e-12 else float(np.clip((point - start) @ d / (d @ d), 0.0, 1.0))
+    return float(np.linalg.norm(start + u * d - point))
+
+
+def push_strokes(object_site: str, goal_xy: np.ndarray, geometry: PushGeometry,
+                 obstacles: Callable[[Any], list[tuple[np.ndarray, float]]] | None = None) -> list:
+    """Push the box-shaped object at ``object_site`` to ``goal_xy`` (2,) [m] in straight strokes, each along one of
+    its face normals with the pusher flat on that face; each stroke is planned from where the object is then.
+
+    Of the face normals that bring the object closer, a stroke takes the one that brings it closest, unless the
+    object's path or the pusher's way down would come within the radius [m] of one of ``obstacles(arm)``
+    ((centre (2,) [m], radius) pairs): then the best clear normal, and the best one when none is clear.
+    """
+    goal_xy = np.asarray(goal_xy, dtype=float)
+    g = geometry
+    standoff = g.object_half_m + g.pusher_half_m
+
+    def stroke(arm, strokes_left: int) -> list:
+        obj = arm.data.site(object_site).xpos[:2].copy()
+        to_go = goal_xy - obj
+        if np.linalg.norm(to_go) < g.done_m or strokes_left == 0:
+            return []
+        rot = arm.data.site(object_site).xmat.reshape(3, 3)
+        obj_yaw = math.atan2(rot[1, 0], rot[0, 0])
+        normals = [np.array([math.cos(obj_yaw + k * math.pi / 2), math.sin(obj_yaw + k * math.pi / 2)])
+                   for k in range(4)]
+        ranked = sorted(normals, key=lambda n: -float(n @ to_go))
+        blockers = obstacles(arm) if obstacles is not None else []
+
+        def clear(n: np.ndarray) -> bool:
+            start = obj - n * (standoff + g.approach_gap_m)
+            end = obj + n * float(n @ to_go)
+            return all(_segment_clearance_m(start, end, c) >= r for c, r in blockers)
+
+        useful = [n for n in ranked if float(n @ to_go) > 0]
+        normal = next((n for n in useful if clear(n)), ranked[0])
+        length = float(normal @ to_go)
+        # The TCP's x axis at yaw psi is (cos psi, sin psi): lay the fingers' broad side on the face.
+        yaw = nearest_equivalent_yaw(math.atan2(normal[1], normal[0]), math.pi)
+        start = obj - normal * (standoff + g.approach_gap_m)
+        end = obj + normal * (length - standoff)
+        back = end - normal * g.retreat_m
+        return [
+            Move(((*start, g.hover_z_m), (*start, g.push_z_m)), yaw, gripper=0.0, speed_m_s=g.speed_m_s),
+            Move(((*end, g.push_z_m),), yaw, gripper=0.0, speed_m_s=g.speed_m_s),
+            Move(((*back, g.push_z_m), (*back, g.hover_z_m)), yaw, gripper=0.0),
+            Replan(lambda now: stroke(now, strokes_left - 1)),
+        ]
+
+    return [Replan(lambda arm: stroke(arm, g.max_strokes))]

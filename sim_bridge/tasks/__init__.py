@@ -9,9 +9,10 @@ from hypergoal.sim_bridge.tasks.pick_place import PickPlace
 from hypergoal.sim_bridge.tasks.reach import Reach
 from hypergoal.sim_bridge.tasks.stack import Stack
 from hypergoal.sim_bridge.tasks.sweep import Sweep
+from hypergoal.sim_bridge.tasks.tabletop import Tabletop
 
-TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PickPlace, Stack, Sweep, Drawer, Reach)}
-#: the four manipulation tasks of the method (reach is for smoke tests)
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PickPlace, Stack, Sweep, Drawer, Reach, Tabletop)}
+#: the four manipulation tasks of the method (reach is for smoke tests; tabletop mixes the four in one scene)
 MANIPULATION_TASKS = ("pick_place", "stack", "sweep", "drawer")
 
 

@@ -42,9 +42,11 @@ def load_difficulty(name: str) -> Difficulty:
 
 @dataclass(frozen=True)
 class Scene:
-    """One sampled scene. ``target`` (0 or 1) says which of the two goal candidates the expert completes.
+    """One sampled scene. ``target`` says which of the task's goal candidates the expert completes (0 or 1; a
+    task with a mixture of goals, tabletop, indexes its list of goals).
 
-    ``poses`` maps an object name to (x [m], y [m], yaw [rad]) on the table.
+    ``poses`` maps an object name to (x [m], y [m], yaw [rad]) on the table. ``goal``: for a task with a mixture of
+    goals, the goal drawn (``kind`` and its arguments, object names); None for the others.
     """
 
     task: str
@@ -52,11 +54,15 @@ class Scene:
     seed: int
     target: int
     poses: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    goal: dict[str, str] | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """The scene as JSON-ready values (``goal.json``)."""
-        return {"task": self.task, "difficulty": self.difficulty, "seed": self.seed, "target": self.target,
-                "poses": {k: list(v) for k, v in self.poses.items()}}
+        """The scene as JSON-ready values (``goal.json``); ``goal`` only where the task has one."""
+        out = {"task": self.task, "difficulty": self.difficulty, "seed": self.seed, "target": self.target,
+               "poses": {k: list(v) for k, v in self.poses.items()}}
+        if self.goal is not None:
+            out["goal"] = dict(self.goal)
+        return out
 
 
 def sample_layout(rng: np.random.Generator, nominal: dict[str, tuple[float, float]], level: Difficulty,

@@ -11,6 +11,8 @@ GREEN = [0.15, 0.7, 0.2, 1.0]
 BLUE = [0.15, 0.35, 0.85, 1.0]
 YELLOW = [0.95, 0.8, 0.1, 1.0]
 WHITE = [0.92, 0.92, 0.92, 1.0]
+PURPLE = [0.55, 0.2, 0.75, 1.0]
+CYAN = [0.1, 0.75, 0.8, 1.0]
 
 PATCH_HALF_THICKNESS_M = 0.0005  # a flat zone marker: 1 mm thin, lying on the table
 
