@@ -385,6 +385,11 @@ class PushGeometry:
     max_strokes: int
 
 
+#: :func:`push_strokes` detours around an obstacle only along a face normal that makes at least this fraction of
+#: the best normal's progress toward the goal (a stroke that barely moves the object wastes the stroke budget)
+PUSH_DETOUR_MIN_PROGRESS = 0.5
+
+
 def _segment_clearance_m(start: np.ndarray, end: np.ndarray, point: np.ndarray) -> float:
     """Distance [m] from ``point`` (2,) to the segment ``start``-``end`` (each (2,))."""
     d = end - start
@@ -397,9 +402,10 @@ def push_strokes(object_site: str, goal_xy: np.ndarray, geometry: PushGeometry,
     """Push the box-shaped object at ``object_site`` to ``goal_xy`` (2,) [m] in straight strokes, each along one of
     its face normals with the pusher flat on that face; each stroke is planned from where the object is then.
 
-    Of the face normals that bring the object closer, a stroke takes the one that brings it closest, unless the
-    object's path or the pusher's way down would come within the radius [m] of one of ``obstacles(arm)``
-    ((centre (2,) [m], radius) pairs): then the best clear normal, and the best one when none is clear.
+    A stroke takes the face normal that brings the object closest, unless the object's path or the pusher's way
+    down would come within the radius [m] of one of ``obstacles(arm)`` ((centre (2,) [m], radius) pairs): then
+    the best clear normal that makes at least ``PUSH_DETOUR_MIN_PROGRESS`` of the best one's progress, and the
+    best one when none is clear.
     """
     goal_xy = np.asarray(goal_xy, dtype=float)
     g = geometry
@@ -422,7 +428,8 @@ def push_strokes(object_site: str, goal_xy: np.ndarray, geometry: PushGeometry,
             end = obj + n * float(n @ to_go)
             return all(_segment_clearance_m(start, end, c) >= r for c, r in blockers)
 
-        useful = [n for n in ranked if float(n @ to_go) > 0]
+        best = float(ranked[0] @ to_go)
+        useful = [n for n in ranked if float(n @ to_go) >= PUSH_DETOUR_MIN_PROGRESS * best]
         normal = next((n for n in useful if clear(n)), ranked[0])
         length = float(normal @ to_go)
         # The TCP's x axis at yaw psi is (cos psi, sin psi): lay the fingers' broad side on the face.
