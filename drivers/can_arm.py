@@ -3,14 +3,18 @@
 A reader thread owns the bus: it opens it (for socketcand only once the endpoint accepts connections, so a client
 started before the arm waits instead of failing), sends the host heartbeat and ENABLE, decodes every frame,
 assembles feedback groups into states, and notes the arm's heartbeat and e-stops. When no arm heartbeat arrived for
-MISSED_HEARTBEATS periods the link counts as lost; a socketcand connection is then closed and opened again once the
-endpoint is back (and the handshake, heartbeat and ENABLE(1), sent again). ``send`` only encodes and writes five
-frames; :meth:`CanArm.clear_arm_estop` sends the frame sequence that clears an e-stop.
+MISSED_HEARTBEATS periods the link counts as lost (``link_alive``), but a socketcand connection is kept: frames
+written while the arm is silent (a stalled arm, a slow link) are still delivered when it reads again. The
+connection is closed and opened again (handshake, heartbeat and ENABLE(1) sent again) only when the arm's end closed
+or reset it. ``send`` only encodes and writes five frames; a command that cannot be written (the connection is
+down or closed by the arm) is not sent, and is counted in ``commands_not_sent`` and logged.
+:meth:`CanArm.clear_arm_estop` sends the frame sequence that clears an e-stop.
 """
 
 from __future__ import annotations
 
 import logging
+import select
 import socket
 import threading
 import time
@@ -33,11 +37,18 @@ from hypergoal.wire import StateFlag, WireError, ZenohKeys
 
 #: how long a socketcand endpoint probe may take [s]
 PROBE_TIMEOUT_S = 0.2
+#: closing a socketcand connection waits at most this long for the arm's end to close too, so that the frames
+#: written just before reach it instead of being discarded by a reset [s]
+CLOSE_LINGER_S = 0.2
+_HANGUP = getattr(select, "POLLRDHUP", 0) | select.POLLHUP | select.POLLERR
+log = logging.getLogger("hypergoal.can")
 
 
 def _not_a_partial_read(record: logging.LogRecord) -> bool:
-    # python-can warns whenever one TCP read ends inside a frame message; it then waits for the rest, as it should
-    return not record.getMessage().startswith("Got incomplete message")
+    # python-can warns whenever one TCP read ends inside a frame message; it then waits for the rest, as it should;
+    # and it logs a failed read with its traceback, which CanArm reports itself in one line as it reconnects
+    message = record.getMessage()
+    return not (message.startswith("Got incomplete message") or message.startswith("Failed to receive"))
 
 
 logging.getLogger("can.interfaces.socketcand.socketcand").addFilter(_not_a_partial_read)
@@ -63,6 +74,36 @@ def open_bus(bus: CanBus) -> can.BusABC | None:
         return None
 
 
+def bus_socket(bus: can.BusABC | None) -> socket.socket | None:
+    """The TCP socket under python-can's socketcand bus (a private attribute of its class), None for other buses or
+    a python-can that keeps it elsewhere (then a silent arm counts as a closed connection, as before)."""
+    sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
+    return sock if isinstance(sock, socket.socket) else None
+
+
+def peer_closed(sock: socket.socket) -> bool:
+    """Whether the other end has closed or reset the TCP connection ``sock`` (poll, nothing is read)."""
+    poller = select.poll()
+    try:
+        poller.register(sock, _HANGUP)
+        return bool(poller.poll(0))
+    except (OSError, ValueError):  # ValueError: the socket is closed already
+        return True
+
+
+def close_gracefully(sock: socket.socket, linger_s: float = CLOSE_LINGER_S) -> None:
+    """Send FIN after everything written, then read until the other end closes too (at most ``linger_s``): a socket
+    closed with unread input is reset, which discards what it had written but not yet delivered."""
+    try:
+        sock.shutdown(socket.SHUT_WR)
+        deadline = time.monotonic() + linger_s
+        while (left := deadline - time.monotonic()) > 0 and select.select([sock], [], [], left)[0]:
+            if not sock.recv(1 << 16):
+                break
+    except (OSError, ValueError):
+        pass
+
+
 class CanArm(RemoteArm):
     """The Arm interface over CAN (config: ``config/robots/can.yaml``)."""
 
@@ -84,6 +125,9 @@ class CanArm(RemoteArm):
         self._last_heartbeat_s = -float("inf")
         self._arm_heartbeat_counter: int | None = None
         self._heartbeats_sent = 0
+        self.connections = 0          # how often the bus was opened (socketcand: connections made)
+        self.commands_not_sent = 0    # commands that could not be written: the connection was down or closed
+        self._not_sent_in_outage = 0  # of those, since the link was last up
 
     def connect(self) -> None:
         if self._reader is not None:
@@ -111,6 +155,11 @@ class CanArm(RemoteArm):
                     continue
                 with self._bus_lock:
                     self._bus = bus
+                self.connections += 1
+                if self.connections > 1:
+                    log.warning("CAN link to %s open again (connection %d); %d commands were not sent while it "
+                                "was down", self.config.robot_id, self.connections, self._not_sent_in_outage)
+                self._not_sent_in_outage = 0
                 self._write([encode_heartbeat_frame(False, self._heartbeats_sent), encode_enable_frame(True)])
                 self._last_heartbeat_s = time.monotonic()  # the arm gets three periods to answer
             now = time.monotonic()
@@ -118,16 +167,25 @@ class CanArm(RemoteArm):
                 self._heartbeats_sent += 1
                 self._write([encode_heartbeat_frame(False, self._heartbeats_sent)])
                 next_heartbeat = now + period
-            if now - self._last_heartbeat_s > MISSED_HEARTBEATS * period and self.config.can.interface == "socketcand":
-                self._drop_bus()
-                continue
             try:
                 message = self._bus.recv(timeout=period / 2)
             except (can.CanError, OSError, ValueError):
-                self._drop_bus()
+                self._drop_bus("its connection failed")
                 continue
             if message is not None:
                 self._on_message(message)
+            elif self._connection_closed(now, period):
+                self._drop_bus("the arm's end closed the connection")
+
+    def _connection_closed(self, now: float, period: float) -> bool:
+        """Whether the socketcand connection must be opened again: the arm's end closed or reset it. Where the
+        socket cannot be looked at, a silent arm (MISSED_HEARTBEATS periods) counts as a closed connection."""
+        if self.config.can.interface != "socketcand":
+            return False
+        sock = bus_socket(self._bus)
+        if sock is None:
+            return now - self._last_heartbeat_s > MISSED_HEARTBEATS * period
+        return peer_closed(sock)
 
     def _on_message(self, message: can.Message) -> None:
         if message.is_error_frame or message.is_remote_frame:
@@ -147,17 +205,28 @@ class CanArm(RemoteArm):
         elif group is not None:
             self._on_state(group.joints_rad, group.gripper, group.seq, group.flags, 0)
 
-    def _drop_bus(self) -> None:
+    def _drop_bus(self, why: str | None = None) -> None:
+        """Close the bus (a socketcand connection gracefully: what was written is delivered); the reader opens it
+        again unless the arm is closing. ``why`` is logged."""
         with self._bus_lock:
             bus, self._bus = self._bus, None
         if bus is not None:
+            if why is not None:
+                log.warning("CAN link to %s lost: %s; opening it again", self.config.robot_id, why)
+            sock = bus_socket(bus)
+            if sock is not None:
+                close_gracefully(sock)
             bus.shutdown()
         self._last_heartbeat_s = -float("inf")
 
     def _write(self, frames: list[tuple[int, bytes]]) -> bool:
-        """Send ``frames`` in order; False (and the bus is reopened by the reader) when the bus is gone."""
+        """Send ``frames`` in order; False when the bus is gone or the arm's end has closed the connection (nothing
+        written then; the reader opens the bus again)."""
         with self._bus_lock:
             if self._bus is None:
+                return False
+            sock = bus_socket(self._bus)
+            if sock is not None and peer_closed(sock):  # a write would be accepted here and lost there
                 return False
             try:
                 for can_id, data in frames:
@@ -186,7 +255,12 @@ class CanArm(RemoteArm):
         if self._reader is None:
             raise ArmError("CanArm.connect() must be called before sending commands.")
         targets, gripper = self._check_command(joint_targets_rad, gripper)
-        self._write(encode_group(Group.COMMAND, targets, gripper, self._seq))  # not delivered while reconnecting
+        if not self._write(encode_group(Group.COMMAND, targets, gripper, self._seq)):
+            self.commands_not_sent += 1
+            self._not_sent_in_outage += 1
+            if self._not_sent_in_outage == 1:
+                log.warning("CAN link to %s is down: command %d and those after it are not sent until it is open "
+                            "again (the arm holds at its command timeout)", self.config.robot_id, self._seq)
         sent = np.rint(targets / JOINT_LSB_RAD) * JOINT_LSB_RAD
         return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq)
 

@@ -4,7 +4,9 @@ Commands from each connection are assembled separately (on a real bus one host s
 completes one. Each tick the node writes the feedback group and, every ``heartbeat_period_s``, its heartbeat.
 
 Host heartbeats: once one has arrived, MISSED_HEARTBEATS periods without any disable the arm (it holds position,
-ignores commands and flags HOST_LOST) until a host heartbeat is back and ENABLE(1) arrives. ENABLE(1) and
+ignores commands and flags HOST_LOST) until a host heartbeat is back and ENABLE(1) arrives. A tick that comes more
+than a heartbeat period after the previous one (this process was stalled) does not judge the host: the frames that
+arrived meanwhile are read first, and the next tick does. ENABLE(1) and
 ESTOP_CLEAR are honoured only while a host heartbeat is live. An e-stop is cleared by the sequence ENABLE(0),
 ESTOP_CLEAR carrying the counter of one of the arm's last MISSED_HEARTBEATS heartbeats, ENABLE(1); a refused step
 is counted by reason (``estop_clear_*``, ``enable_without_heartbeat``) in the drop counts.
@@ -45,6 +47,8 @@ class CanNode:
         self._host_heartbeat_ns: int | None = None   # arrival of the newest host heartbeat while the host is up
         self._host_lost = False
         self.host_heartbeat_losses = 0
+        self._last_check_ns: int | None = None   # when _check_host last ran
+        self._judged_last_check = True            # a stalled tick skips judging, the next never does
         self.estop_clears = 0
         self._assemblers: dict[int, GroupAssembler] = {}
         self._hosts_seen: set[int] = set()
@@ -125,6 +129,12 @@ class CanNode:
             self._log(f"host on can:{conn_id} disconnected")
 
     def _check_host(self, now_ns: int) -> None:
+        stalled = self._last_check_ns is not None and now_ns - self._last_check_ns > self._heartbeat_period_ns
+        self._last_check_ns = now_ns
+        if stalled and self._judged_last_check:  # the arm itself was held up: read what the host sent meanwhile
+            self._judged_last_check = False
+            return
+        self._judged_last_check = True
         with self._lock:
             lost = (self._host_heartbeat_ns is not None
                     and now_ns - self._host_heartbeat_ns > MISSED_HEARTBEATS * self._heartbeat_period_ns)

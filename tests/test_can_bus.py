@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
 import threading
+import time
 
 import can
 import numpy as np
@@ -368,3 +370,123 @@ def test_an_estop_clears_over_can_only_by_its_frame_sequence(bridge, config, ses
         assert refused["dropped"][reason] == before["dropped"].get(reason, 0) + 1, reason
     assert refused["estopped"] and not cleared["estopped"] and cleared["enabled"]
     assert cleared["can"]["estop_clears"] == before["can"]["estop_clears"] + 1
+
+
+# -- a stalled arm and a reset connection --------------------------------------------------------------------------
+#: how long the arm process is stopped: more than MISSED_HEARTBEATS heartbeat periods (0.6 s) [s]
+STALL_S = 1.0
+
+
+@pytest.fixture(scope="module")
+def stall_bridge(tmp_path_factory):
+    """A bridge of its own: these tests stop its process (SIGSTOP) and reset its connections."""
+    proc = BridgeProcess(write_arm_config(tmp_path_factory.mktemp("can_stall"), "can", "canstall"), "can").start()
+    wait_for(lambda: "serving" in proc.log() or proc.proc.poll() is not None, "the bridge to serve",
+             timeout_s=3 * WAIT_S, poll_s=0.1)
+    yield proc
+    proc.stop()
+
+
+class Sender:
+    """The reference host (CanArm) commanding home at 50 Hz from a thread, as the runtime's loop does."""
+
+    def __init__(self, arm):
+        self.arm, self.sent = arm, 0
+        self.go, self._stop = threading.Event(), threading.Event()
+        self.go.set()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            if self.go.is_set():
+                self.arm.send(HOME, 1.0)
+                self.sent += 1
+            self._stop.wait(0.02)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+
+def _commanding_arm(bridge):
+    """A connected CanArm, the commands the arm had received before it, and its Sender (started)."""
+    arm = open_arm(bridge.config)
+    arm.connect()
+    arm.wait_ready(2 * WAIT_S)
+    return arm, arm.control("stats")["commands_received"], Sender(arm)
+
+
+def _all_arrived(arm, sender, before: int) -> None:
+    """Every command the driver wrote has reached the arm (CanArm.commands_not_sent were never written)."""
+    expected = before + sender.sent - arm.commands_not_sent
+    wait_for(lambda: arm.control("stats")["commands_received"] == expected, f"{expected} commands at the arm",
+             poll_s=0.1)
+
+
+def test_a_stalled_arm_keeps_its_connection_and_gets_every_command(stall_bridge):
+    """The arm process stops for 1 s while the host commands at 50 Hz: the host's link counts as lost meanwhile,
+    but its connection is kept, so every command written during the stall arrives once the arm runs again, and the
+    arm does not blame the host for heartbeats that waited in its own socket."""
+    arm, before, sender = _commanding_arm(stall_bridge)
+    try:
+        time.sleep(0.3)
+        os.kill(stall_bridge.proc.pid, signal.SIGSTOP)
+        try:
+            wait_for(lambda: not arm.link_alive, "the host to miss the arm's heartbeat", timeout_s=5)
+            time.sleep(STALL_S)
+        finally:
+            os.kill(stall_bridge.proc.pid, signal.SIGCONT)
+        wait_for(lambda: arm.link_alive, "the arm's heartbeat back")
+        time.sleep(0.3)
+        sender.close()
+        _all_arrived(arm, sender, before)
+        after = arm.control("stats")
+    finally:
+        sender.close()
+        arm.close()
+    assert arm.commands_not_sent == 0 and arm.connections == 1
+    assert after["commands_received"] == before + sender.sent
+    source = after["sources"][max(after["sources"], key=lambda key: int(key.rsplit(":", 1)[1]))]
+    # one connection carried every command of this driver, from its first (seq 1), without a gap
+    assert (source["first_seq"], source["received"], source["missing"], source["out_of_order"]) == \
+        (1, sender.sent, 0, 0)
+    assert after["can"]["host_heartbeat_losses"] == 0
+
+
+def test_a_reset_connection_reopens_and_every_command_is_delivered_or_counted_as_not_sent(stall_bridge):
+    """The arm's end of the connection is reset (``ss -K``, as a crashed socketcand or a middlebox would) while the
+    arm process is stopped, so reopening it waits for the arm: the commands of that outage are not written and the
+    driver counts them; every other command arrives, the old connection's and the new one's without a gap."""
+    port = load_arm_config(stall_bridge.config).can.port
+    arm, before, sender = _commanding_arm(stall_bridge)
+    try:
+        time.sleep(0.3)
+        sender.go.clear()   # quiet link: nothing in flight when the connection is reset
+        _all_arrived(arm, sender, before)
+        os.kill(stall_bridge.proc.pid, signal.SIGSTOP)
+        try:
+            kill = subprocess.run(["ss", "-K", "-t", "state", "established", "src", f"127.0.0.1:{port}"],
+                                  capture_output=True, text=True)
+            if kill.returncode != 0 or f"127.0.0.1:{port}" not in kill.stdout:
+                pytest.skip(f"ss -K cannot reset a connection here (needs root and INET_DIAG_DESTROY): {kill.stderr}")
+            sender.go.set()
+            wait_for(lambda: arm.commands_not_sent > 0, "a command the driver could not write", timeout_s=5)
+            time.sleep(0.5)
+        finally:
+            os.kill(stall_bridge.proc.pid, signal.SIGCONT)
+        wait_for(lambda: arm.connections == 2 and arm.link_alive, "the connection open again")
+        time.sleep(0.5)
+        sender.close()
+        _all_arrived(arm, sender, before)
+        after = arm.control("stats")
+    finally:
+        sender.close()
+        arm.close()
+    assert 0 < arm.commands_not_sent < sender.sent
+    by_connection = sorted(after["sources"].items(), key=lambda item: int(item[0].rsplit(":", 1)[1]))
+    sources = [counts for _, counts in by_connection[-2:]]  # this test's two connections, in order
+    assert sum(s["received"] for s in sources) == sender.sent - arm.commands_not_sent
+    assert [s["missing"] for s in sources] == [0, 0] and [s["out_of_order"] for s in sources] == [0, 0]
+    # the new connection starts right after the commands that were not sent
+    assert sources[1]["first_seq"] == sources[0]["last_seq"] + arm.commands_not_sent + 1
