@@ -158,7 +158,7 @@ def _attacks():
 
 
 #: the attacks run through hypergoal-run itself (the others through the same reader, in this process)
-RUN_ATTACKS = (0, 1, 4, 5)
+RUN_ATTACKS = (0, 1, 2, 4, 5)
 
 
 @pytest.mark.parametrize("index", range(len(_attacks())))
