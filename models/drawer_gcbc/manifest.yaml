@@ -241,3 +241,70 @@ parity:
     joint_max_abs_rad: 0.0004766299680341035
     joint_median_abs_rad: 1.743413849908393e-05
     limit_joint_max_abs_rad: 0.005
+camera:
+  source: '3 expert demos rendered by the simulator (drawer: 1 d0, 1 d1, 1 d2)'
+  frames: 428
+  height_px: 128
+  width_px: 128
+  percentiles:
+  - 1.0
+  - 99.0
+  seen:
+    channel_mean:
+      low:
+      - 173.70122009277344
+      - 146.70402954101561
+      - 113.31736267089843
+      high:
+      - 186.17880737304688
+      - 159.16263732910156
+      - 130.74872802734376
+    channel_std:
+      low:
+      - 41.5684671940601
+      - 36.284843908413116
+      - 30.052776001248333
+      high:
+      - 50.29765354810209
+      - 45.632014032499
+      - 48.39699760165701
+    sharpness:
+      low: 0.0394122357593907
+      high: 0.06259524696523507
+    saturated_fraction:
+      low: 0.0050823974609375
+      high: 0.0795733642578125
+  augmentation:
+    brightness: 0.0
+    contrast: 0.0
+    pixel_noise_std: 0.0
+  accepted:
+    channel_mean:
+      low:
+      - 173.70122009277344
+      - 146.70402954101561
+      - 113.31736267089843
+      high:
+      - 186.17880737304688
+      - 159.16263732910156
+      - 130.74872802734376
+    channel_std:
+      low:
+      - 41.5684671940601
+      - 36.284843908413116
+      - 30.052776001248333
+      high:
+      - 50.29765354810209
+      - 45.632014032499
+      - 48.39699760165701
+    sharpness:
+      low: 0.0394122357593907
+      high: 0.06259524696523507
+    saturated_fraction:
+      low: 0.0050823974609375
+      high: 0.0795733642578125
+  frame_change:
+    mean_abs_median: 1.05877685546875
+    mean_abs_p99: 3.3663256835937494
+    identical_fraction: 0.0
+    identical_run_max_frames: 1

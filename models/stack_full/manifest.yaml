@@ -247,3 +247,70 @@ parity:
     joint_max_abs_rad: 0.0001740941370371729
     joint_median_abs_rad: 8.341227839991916e-06
     limit_joint_max_abs_rad: 0.005
+camera:
+  source: '3 expert demos rendered by the simulator (stack: 1 d0, 1 d1, 1 d2)'
+  frames: 449
+  height_px: 128
+  width_px: 128
+  percentiles:
+  - 1.0
+  - 99.0
+  seen:
+    channel_mean:
+      low:
+      - 183.76530029296876
+      - 158.85282958984374
+      - 126.06883544921875
+      high:
+      - 192.5901513671875
+      - 168.5188525390625
+      - 136.9188037109375
+    channel_std:
+      low:
+      - 38.76859004176946
+      - 31.998445570470217
+      - 24.606592947695106
+      high:
+      - 45.68314424581943
+      - 41.924666645049
+      - 42.25655818519987
+    sharpness:
+      low: 0.020975312812720755
+      high: 0.0334356216674297
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.0713818359375
+  augmentation:
+    brightness: 0.0
+    contrast: 0.0
+    pixel_noise_std: 0.0
+  accepted:
+    channel_mean:
+      low:
+      - 183.76530029296876
+      - 158.85282958984374
+      - 126.06883544921875
+      high:
+      - 192.5901513671875
+      - 168.5188525390625
+      - 136.9188037109375
+    channel_std:
+      low:
+      - 38.76859004176946
+      - 31.998445570470217
+      - 24.606592947695106
+      high:
+      - 45.68314424581943
+      - 41.924666645049
+      - 42.25655818519987
+    sharpness:
+      low: 0.020975312812720755
+      high: 0.0334356216674297
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.0713818359375
+  frame_change:
+    mean_abs_median: 1.8136393229166665
+    mean_abs_p99: 4.845212809244794
+    identical_fraction: 0.0
+    identical_run_max_frames: 1

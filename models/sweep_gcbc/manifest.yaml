@@ -242,3 +242,70 @@ parity:
     joint_max_abs_rad: 0.0002470308099873364
     joint_median_abs_rad: 1.1829880349978339e-05
     limit_joint_max_abs_rad: 0.005
+camera:
+  source: '3 expert demos rendered by the simulator (sweep: 1 d0, 1 d1, 1 d2)'
+  frames: 738
+  height_px: 128
+  width_px: 128
+  percentiles:
+  - 1.0
+  - 99.0
+  seen:
+    channel_mean:
+      low:
+      - 184.29954956054686
+      - 159.92977661132812
+      - 125.93978088378907
+      high:
+      - 193.81530700683595
+      - 171.79303955078126
+      - 143.66858093261717
+    channel_std:
+      low:
+      - 40.797858309091716
+      - 33.154784754564496
+      - 29.389149367577318
+      high:
+      - 47.16600488351005
+      - 43.08984596551764
+      - 49.888562125811305
+    sharpness:
+      low: 0.01762790149840766
+      high: 0.03149448859186091
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.10586669921875
+  augmentation:
+    brightness: 0.0
+    contrast: 0.0
+    pixel_noise_std: 0.0
+  accepted:
+    channel_mean:
+      low:
+      - 184.29954956054686
+      - 159.92977661132812
+      - 125.93978088378907
+      high:
+      - 193.81530700683595
+      - 171.79303955078126
+      - 143.66858093261717
+    channel_std:
+      low:
+      - 40.797858309091716
+      - 33.154784754564496
+      - 29.389149367577318
+      high:
+      - 47.16600488351005
+      - 43.08984596551764
+      - 49.888562125811305
+    sharpness:
+      low: 0.01762790149840766
+      high: 0.03149448859186091
+    saturated_fraction:
+      low: 0.00018310546875
+      high: 0.10586669921875
+  frame_change:
+    mean_abs_median: 1.5376993815104167
+    mean_abs_p99: 3.971319173177078
+    identical_fraction: 0.0
+    identical_run_max_frames: 1
