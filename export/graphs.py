@@ -122,16 +122,18 @@ class GcbcPolicyGraph(nn.Module):
 
 
 def _code_readouts(hyper: HyPoGen) -> dict[str, torch.Tensor]:
-    """What :class:`HypernetActionGraph` reads of ``hyper``, from its parameters (float64 products, stored float32).
+    """What :class:`HypernetActionGraph` reads of ``hyper``, from its parameters (float64 products).
 
     Per layer l (zero-padded to O = max out, I = max in) and update code c = [g, 1] (w + 1):
-      ``readout`` (L, w+1, N): c -> [24 quadratic-form rows | d_bias @ U_j | U_j^T A' | B'^T V_j] where the
-        forms c^T M c are, in order, the 10 Gram pairs of A (off-diagonal x2, / out*in), the update's mean mu,
-        the bias update's mean square, the 10 Gram pairs of B, -mu and 1, so that the products of the two halves
-        summed give var = |A B^T|^2 / n - mu^2 and the mean square times 1; A' = [A, (1^T A / n) su_j] and
-        B' = [B, -(1^T B) sv_j] fold the mean's share into the probe update (coef * A'B'^T probes).
-      ``state0`` (L, 1, 1, K*(p*p + p)): the probes U_j^T W0 V_j and U_j^T b0 of every block j;
-      ``select`` (K, L, S, w): block k's rows of the probe encoder; ``centred_bias`` (L, w+1, O).
+      ``readout`` (L, w+1, N): c -> [26 quadratic-form rows | d_bias U_j, 0 | U_j^T A' | B'^T V_j]. The forms
+        c^T M c are, in order, the 10 Gram pairs of A (off-diagonal x2, / out*in), the update's mean mu, the bias
+        update's mean square, EPS, then the 10 Gram pairs of B, -mu, 1, 1: the 13 products of the two halves give
+        var = |A B^T|^2 / n - mu^2 (+ EPS) and the bias update's mean square (+ EPS). A' = [A, (1^T A / n) su_j]
+        and B' = [B, -(1^T B) sv_j] fold the mean's share into the probe update (coef A'B'^T); the 0 column keeps
+        the state's constant 1.
+      ``state0`` (1, L, 1, S): the probes U_j^T W0 V_j and U_j^T b0 of every block j, then 1;
+      ``select`` (K, L, S, w): block k's rows of the probe encoder, its bias on the constant 1;
+      ``centred_bias`` (L, w+1, O): c -> the centred bias update.
     """
     s = {name: t.detach().double() for name, t in hyper.precompute().items()}
     specs, k_blocks, w, r, p = hyper.layout.layers, hyper.n_blocks, hyper.width, hyper.rank, hyper.probe_rank
@@ -159,8 +161,8 @@ def _code_readouts(hyper: HyPoGen) -> dict[str, torch.Tensor]:
     bias_square = torch.einsum("lvo,luo->lvu", centred, centred).unsqueeze(1) / n_bias.view(-1, 1, 1, 1)
     one = torch.zeros(n_layers, 1, w + 1, w + 1, dtype=torch.float64)
     one[..., w, w] = 1.0
-    forms = torch.cat([gram_a, mean, bias_square, gram_b, -mean, one], 1)                  # (L, 24, w+1, w+1)
-    quad = forms.permute(0, 2, 1, 3).flatten(2)                                            # (L, w+1, 24 (w+1))
+    forms = torch.cat([gram_a, mean, bias_square, EPS * one, gram_b, -mean, one, one], 1)  # (L, 26, w+1, w+1)
+    quad = forms.permute(0, 2, 1, 3).flatten(2)                                            # (L, w+1, 26 (w+1))
     u = s["u"].permute(1, 0, 2, 3)                                                         # (L, K, O, p)
     v = torch.stack([_pad(t.detach().double(), i_max, -2) for t in hyper.probe_in])       # (L, K, I, p)
     su, sv = u.sum(2), v.sum(2)                                                            # (L, K, p)
@@ -169,142 +171,167 @@ def _code_readouts(hyper: HyPoGen) -> dict[str, torch.Tensor]:
                     torch.einsum("lvr,lkp->lvkpr", sum_a / n_weight.view(-1, 1, 1), su)], -1).flatten(2)
     vb = torch.cat([torch.einsum("lvir,lkip->lvkrp", dec_b, v),
                     -torch.einsum("lvr,lkp->lvkrp", sum_b, sv)], -2).flatten(2)
-    readout = torch.cat([quad, bias_probe, ua, vb], -1)
+    zero = torch.zeros(n_layers, w + 1, 1, dtype=torch.float64)
+    readout = torch.cat([quad, ua, vb, bias_probe, zero], -1)
     pp = p * p
-    state0 = torch.cat([s["probe0"].flatten(1), torch.einsum("lbo,lkop->lbkp", s["bias0"], u).flatten(1)], -1)
-    select = torch.zeros(k_blocks, n_layers, k_blocks * (pp + p), w, dtype=torch.float64)
+    ones = torch.ones(n_layers, 1, dtype=torch.float64)
+    state0 = torch.cat([s["probe0"].flatten(1), torch.einsum("lbo,lkop->lbkp", s["bias0"], u).flatten(1), ones], -1)
+    size = k_blocks * (pp + p) + 1
+    select = torch.zeros(k_blocks, n_layers, size, w, dtype=torch.float64)
     encode_w = hyper.encode_weight.detach().double()                                      # (K, L, pp + p, w)
     for k in range(k_blocks):
         select[k, :, k * pp:(k + 1) * pp] = encode_w[k, :, :pp]
         select[k, :, k_blocks * pp + k * p: k_blocks * pp + (k + 1) * p] = encode_w[k, :, pp:]
-    return {"readout": readout.unsqueeze(1), "state0": state0.view(n_layers, 1, 1, -1), "select": select.unsqueeze(2),
-            "centred_bias": centred.unsqueeze(1), "bias0": s["bias0"].unsqueeze(1)}
+        select[k, :, -1] = hyper.encode_bias.detach().double()[k]
+    return {"readout": readout, "state0": state0.view(1, n_layers, 1, size), "select": select,
+            "centred_bias": centred}
 
 
 class HypernetActionGraph(nn.Module):
     """Full variant, hypernetwork and target MLP in one graph: (latents, embeddings) -> the normalised action
-    chunk, with theta kept as the blocks' update codes (never built dense). Same function as
-    ``policy.act``; the loop is laid out for few ONNX nodes at batch 1 (see docs/hypernetwork.md)."""
+    chunk (B, chunk * A), the same function as ``policy.act``, with theta kept as the blocks' update codes.
+
+    Laid out for few ONNX nodes at batch 1: everything of a block is batched over the L layers as (B, L, 1, .)
+    but the two pseudo-passes; the probes of every block live in one state vector that a block reads with one
+    product (``select``) and updates with one; the update's mean, spread and probes are quadratic and bilinear
+    forms of its code, read out with one product (:func:`_code_readouts`); the target MLP applies theta as codes.
+    """
 
     def __init__(self, policy: GoalPolicy):
         super().__init__()
         hyper = policy.hyper
         if not isinstance(hyper, HyPoGen):
-            raise TypeError("the action graph is the HyPoGen hypernetwork's")
+            raise TypeError("the policy graph of a theta variant is HyPoGen's (the full variant)")
         self.condition = policy.condition
         self.layout = hyper.layout
         k_blocks, w, r, p = hyper.n_blocks, hyper.width, hyper.rank, hyper.probe_rank
+        n_layers, pp = len(hyper.layout.layers), p * p
         self.sizes = (k_blocks, w, r, p)
         with torch.no_grad():
             t = _code_readouts(hyper)
-            s = hyper.precompute()
-            n_layers = len(hyper.layout.layers)
-            steps = hyper.steps.detach()
-            # prologue: cond -> [pre-activation of every block's pseudo-forward start | its output gradient's
-            # share of the last layer's backward step], one product
-            aw, ab = hyper.alpha_weight.detach(), hyper.alpha_bias.detach()               # (c, K, 2, w), (K, 2, w)
+            s = {name: x.detach().double() for name, x in hyper.precompute().items()}
+            steps = hyper.steps.detach().double()
+            # prologue: cond -> [every block's pseudo-forward start (pre-activation) | its output gradient's share
+            # of the last layer's backward step], one product; the starts' share of the first step, one product
+            aw, ab = hyper.alpha_weight.detach().double(), hyper.alpha_bias.detach().double()
             grad_last = s["grad_w"][:, -1]                                               # (K, w, w)
             og_w = torch.einsum("ckw,kwv->ckv", aw[:, :, 1], grad_last)
             og_b = torch.einsum("kw,kwv->kv", ab[:, 1], grad_last)
-            self.register_buffer("alpha_w", torch.cat([aw[:, :, 0].flatten(1), og_w.flatten(1)], 1))
-            self.register_buffer("alpha_b", torch.cat([ab[:, 0].flatten(), og_b.flatten()]))
+            self.register_buffer("alpha_w", torch.cat([aw[:, :, 0].flatten(1), og_w.flatten(1)], 1).float())
+            self.register_buffer("alpha_b", torch.cat([ab[:, 0].flatten(), og_b.flatten()]).float())
+            self.register_buffer("first_w", s["hidden_w"][:, 0].float())                # (K, w, 2w)
             self.register_buffer("readout", t["readout"].float())
             self.register_buffer("state0", t["state0"].float())
             self.register_buffer("select", t["select"][1:].float())                      # blocks 1..K-1
-            self.register_buffer("encode_b", hyper.encode_bias.detach()[1:].view(k_blocks - 1, n_layers, 1, 1, w))
-            e0 = F_silu(t["state0"] @ t["select"][0] + hyper.encode_bias.detach().double()[0].view(n_layers, 1, 1, w))
-            self.register_buffer("code_terms0", (e0 @ s["code_w"][0].double().unsqueeze(1)
-                                                 + s["code_b"][0].double().unsqueeze(1)).float())
-            self.register_buffer("code_w", s["code_w"][1:].unsqueeze(2).contiguous())                # (K-1, L, w, 2w)
-            self.register_buffer("code_b", s["code_b"][1:].unsqueeze(2).contiguous())   # (K-1, L, 1, 1, 2w)
-            self.register_buffer("hidden_w", s["hidden_w"].contiguous())                # (K, L, w, 2w)
-            self.register_buffer("grad_w", s["grad_w"].contiguous())                    # (K, L, w, w)
-            # [var, mean square]: the sum of the first 11 products, the 12th
-            combine = torch.zeros(12, 2)
-            combine[:11, 0], combine[11, 1] = 1.0, 1.0
-            self.register_buffer("combine", combine)
-            self.register_buffer("steps", steps.view(k_blocks, 1, 1, 1, 1).expand(-1, -1, -1, -1, 2).contiguous())
-            self.register_buffer("centred_bias", t["centred_bias"].float())
-            self.register_buffer("bias0", t["bias0"].float())                             # (L, 1, 1, O)
-            self.register_buffer("one", torch.ones(1, 1, 1, 1))
-            # target MLP, per layer: x -> [x W0^T | x . dec_b as (w+1, r) | sum x], and dec_a as ((w+1) r, out)
+            e0 = nn.functional.silu(t["state0"] @ t["select"][0])
+            self.register_buffer("code_terms0", (e0 @ s["code_w"][0] + s["code_b"][0]).float())  # (1, L, 1, 2w)
+            self.register_buffer("code_w", s["code_w"][1:].float())                      # (K-1, L, w, 2w)
+            self.register_buffer("code_b", s["code_b"][1:].float())                      # (K-1, L, 1, 2w)
+            self.register_buffer("hidden_w", s["hidden_w"][:, 1:].float())               # (K, L-1, w, 2w)
+            self.register_buffer("grad_w", s["grad_w"][:, :-1].float())                  # (K, L-1, w, w)
+            # the 13 products -> [var + EPS, bias mean square + EPS] / step^2, whose -1/2 power is [coef, bias scale]
+            combine = torch.zeros(k_blocks, 13, 2, dtype=torch.float64)
+            combine[:, :11, 0] = 1.0                       # the Gram products and -mu^2
+            combine[:, 11, 1] = 1.0                        # the bias update's mean square
+            combine[:, 12, :] = 1.0                        # EPS
+            self.register_buffer("combine", (combine / steps.square().view(-1, 1, 1)).float())
+            self.floors = [EPS / float(step) ** 2 for step in steps]
+            self.signs = None if bool((steps > 0).all()) else steps.sign().float()
+            # [coef, bias scale] -> the state update's scale, column by column
+            expand = torch.zeros(2, k_blocks * (pp + p) + 1)
+            expand[0, : k_blocks * pp], expand[1, k_blocks * pp:] = 1.0, 1.0
+            self.register_buffer("expand", expand)
+            # [coef, bias scale] and the mean mu -> the target MLP's per-code column scales [coef x r, -coef mu, b]
+            scale_cols = torch.zeros(2, r + 2)
+            scale_cols[0, : r + 1], scale_cols[1, r + 1] = 1.0, 1.0
+            self.register_buffer("scale_cols", scale_cols)
+            mean_cols = torch.zeros(1, r + 2)
+            mean_cols[0, r] = -1.0
+            self.register_buffer("mean_cols", mean_cols)
+            mean_base = torch.ones(r + 2)
+            mean_base[r] = 0.0
+            self.register_buffer("mean_base", mean_base)
+            # target MLP, per layer: x -> [x W0^T + b0 | x . dec_b, sum x, 1 as (w+1, r+2)] and back to out
             for l, (dec, spec) in enumerate(zip(hyper.decode, hyper.layout.layers, strict=True)):
-                weight = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1).detach()    # (D_l, w + 1)
+                weight = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1).detach().double()  # (D_l, w + 1)
                 dec_a = weight[: spec.out_dim * r].view(spec.out_dim, r, w + 1)
                 dec_b = weight[spec.out_dim * r: (spec.out_dim + spec.in_dim) * r].view(spec.in_dim, r, w + 1)
-                x_w = torch.cat([hyper.template.weights[l].detach().T, dec_b.permute(0, 2, 1).flatten(1),
-                                 torch.ones(spec.in_dim, 1)], 1)
-                self.register_buffer(f"mlp_x{l}", x_w.contiguous())
-                self.register_buffer(f"mlp_a{l}", dec_a.permute(2, 1, 0).reshape((w + 1) * r, spec.out_dim).contiguous())
+                x_cols = torch.zeros(spec.in_dim, w + 1, r + 2, dtype=torch.float64)
+                x_cols[:, :, :r] = dec_b.permute(0, 2, 1)
+                x_cols[:, w, r] = 1.0
+                x_bias = torch.zeros(w + 1, r + 2, dtype=torch.float64)
+                x_bias[w, r + 1] = 1.0
+                self.register_buffer(f"mlp_x{l}", torch.cat([hyper.template.weights[l].detach().double().T,
+                                                            x_cols.flatten(1)], 1).float())
+                self.register_buffer(f"mlp_xb{l}", torch.cat([hyper.template.biases[l].detach().double(),
+                                                             x_bias.flatten()]).float())
+                a_rows = torch.zeros(w + 1, r + 2, spec.out_dim, dtype=torch.float64)
+                a_rows[:, :r] = dec_a.permute(2, 1, 0)
+                a_rows[w, r] = 1.0
+                a_rows[:, r + 1] = t["centred_bias"][l, :, : spec.out_dim]
+                self.register_buffer(f"mlp_a{l}", a_rows.flatten(0, 1).float())
 
     def forward(self, latent_prev, latent_current, latent_goal, proprio_embed_prev, proprio_embed):
+        silu = nn.functional.silu
         k_blocks, w, r, p = self.sizes
         n_layers = len(self.layout.layers)
         cond = self.condition(torch.cat([latent_current, latent_goal], -1))
         batch = cond.shape[0]
-        alpha = (cond @ self.alpha_w + self.alpha_b).view(batch, 1, 2 * k_blocks * w)
-        starts, out_grads = alpha.split(k_blocks * w, -1)
-        starts = torch.nn.functional.silu(starts).split(w, -1)                            # K x (B, 1, w)
-        out_grads = out_grads.split(w, -1)
-        state = self.state0
-        ones = self.one.expand(n_layers, batch, 1, 1)
-        codes, scales, forms = [], [], []
-        n_quad = 24 * (w + 1)
-        n_bias = k_blocks * p
-        n_ua = k_blocks * p * 2 * r
+        alpha = torch.addmm(self.alpha_b, cond, self.alpha_w).view(batch, 2 * k_blocks, 1, w)
+        starts, out_grads = alpha.split(k_blocks, 1)                                     # (B, K, 1, w) each
+        firsts = (silu(starts) @ self.first_w).split(1, 1)                                # K x (B, 1, 1, 2w)
+        out_grads = out_grads.split(1, 1)                                                # K x (B, 1, 1, w)
+        ones = torch.ones_like(out_grads[0][..., :1]).expand(batch, n_layers, 1, 1)
+        n_quad, n_ua = 26 * (w + 1), k_blocks * p * 2 * r
+        state, codes, scales, forms = None, [], [], []
         for k in range(k_blocks):
             if k == 0:
                 terms = self.code_terms0
             else:
-                e = torch.nn.functional.silu(state @ self.select[k - 1] + self.encode_b[k - 1])
-                terms = e @ self.code_w[k - 1] + self.code_b[k - 1]
-            ct = terms.split(1, 0)                                                       # L x (1, B, 1, 2w)
-            hidden, back = starts[k], []
+                terms = silu(state @ self.select[k - 1]) @ self.code_w[k - 1] + self.code_b[k - 1]
+            ct = terms.split(1, 1)                                                       # L x (B|1, 1, 1, 2w)
+            forward, back = firsts[k] + ct[0], []
             for l in range(n_layers - 1):
-                t_l = hidden @ self.hidden_w[k, l] + ct[l]
-                f_l, b_l = t_l.split(w, -1)
-                hidden = torch.nn.functional.silu(f_l)
+                f_l, b_l = forward.split(w, -1)
                 back.append(b_l)
+                hidden = silu(f_l)
+                if l + 1 < n_layers - 1:
+                    forward = hidden @ self.hidden_w[k, l] + ct[l + 1]
             back.append(hidden @ self.hidden_w[k, -1, :, w:] + ct[-1][..., w:])
-            grads = [None] * n_layers
-            grad = torch.nn.functional.silu(out_grads[k] + back[-1])
-            grads[-1] = grad
+            grads = [silu(out_grads[k] + back[-1])]
             for l in reversed(range(n_layers - 1)):
-                grad = grads[l] = torch.nn.functional.silu(grad @ self.grad_w[k, l] + back[l])
-            code = torch.cat([torch.cat(grads, 0), ones], -1)                            # (L, B, 1, w+1)
-            y = code @ (self.readout if k + 1 < k_blocks else self.readout[..., :n_quad])
-            yq = y[..., :n_quad] if k + 1 < k_blocks else y
-            q = yq.reshape(n_layers, batch, 24, w + 1) @ code.transpose(-1, -2)         # (L, B, 24, 1)
-            prod = q.reshape(n_layers, batch, 1, 2, 12).prod(-2)                          # (L, B, 1, 12)
-            scale = self.steps[k] / torch.sqrt((prod @ self.combine).clamp_min(0.0) + EPS)  # (L, B, 1, 2)
-            coef, bias_scale = scale.split(1, -1)
-            if k + 1 < k_blocks:
-                _, d_bias, ua, vb = y.split([n_quad, n_bias, n_ua, n_ua], -1)
-                pq = (ua.reshape(n_layers, batch, k_blocks, p, 2 * r) @ vb.reshape(n_layers, batch, k_blocks, 2 * r, p))
-                state = state + torch.cat([coef * pq.reshape(n_layers, batch, 1, k_blocks * p * p),
-                                           bias_scale * d_bias], -1)
+                grads.insert(0, silu(grads[0] @ self.grad_w[k, l] + back[l]))
+            code = torch.cat([torch.cat(grads, 1), ones], -1)                            # (B, L, 1, w+1)
+            last = k + 1 == k_blocks
+            y = code @ (self.readout[..., :n_quad] if last else self.readout)
+            yq, ua, vb, bias_probe = (y, None, None, None) if last else y.split([n_quad, n_ua, n_ua, k_blocks * p + 1], -1)
+            q = yq.reshape(batch, n_layers, 26, w + 1) @ code.transpose(-1, -2)         # (B, L, 26, 1)
+            prod = q.reshape(batch, n_layers, 1, 2, 13).prod(-2)                          # (B, L, 1, 13)
+            scale = (prod @ self.combine[k]).clamp_min(self.floors[k]).pow(-0.5)         # (B, L, 1, 2)
+            if self.signs is not None:
+                scale = scale * self.signs[k]
+            if not last:
+                pq = ua.reshape(batch, n_layers, k_blocks, p, 2 * r) @ vb.reshape(batch, n_layers, k_blocks, 2 * r, p)
+                update = torch.cat([pq.reshape(batch, n_layers, 1, k_blocks * p * p), bias_probe], -1)
+                state = (self.state0 if k == 0 else state) + update * (scale @ self.expand)
             codes.append(code)
             scales.append(scale)
             forms.append(q)
-        codes = torch.cat(codes, 2)                                                      # (L, B, K, w+1)
-        scales = torch.cat(scales, 2)                                                    # (L, B, K, 2)
-        mean = torch.cat(forms, -1)[:, :, 10:11]                                         # (L, B, 1, K)
-        coefs, bias_scales = scales.split(1, -1)                                         # (L, B, K, 1)
-        shift = mean @ coefs                                                             # (L, B, 1, 1)
-        bias = self.bias0 + (bias_scales.transpose(-1, -2) @ codes) @ self.centred_bias  # (L, B, 1, O)
-        h = torch.cat([latent_prev, latent_current, proprio_embed_prev, proprio_embed], -1).unsqueeze(1)
-        codes_t = codes.transpose(-1, -2)
+        codes = torch.cat(codes, 2)                                                      # (B, L, K, w+1)
+        scales = torch.cat(scales, 2)                                                    # (B, L, K, 2)
+        mean = torch.cat(forms, -1)[:, :, 10:11].transpose(-1, -2)                       # (B, L, K, 1)
+        cols = (scales @ self.scale_cols) * (mean @ self.mean_cols + self.mean_base)     # (B, L, K, r+2)
+        codes_l, cols_l = codes.split(1, 1), cols.split(1, 1)
+        h = torch.cat([latent_prev, latent_current, proprio_embed_prev, proprio_embed], -1)
         for l, spec in enumerate(self.layout.layers):
-            out = spec.out_dim
-            base, xb, x_sum = (h @ getattr(self, f"mlp_x{l}")).split([out, (w + 1) * r, 1], -1)
-            inner = (codes[l] @ xb.reshape(batch, w + 1, r)) * coefs[l]                  # (B, K, r)
-            mixed = (codes_t[l] @ inner).reshape(batch, 1, (w + 1) * r)
-            h = base + bias[l][..., :out] + mixed @ getattr(self, f"mlp_a{l}") - shift[l] * x_sum
+            base, xb = torch.addmm(getattr(self, f"mlp_xb{l}"), h, getattr(self, f"mlp_x{l}")).split(
+                [spec.out_dim, (w + 1) * (r + 2)], -1)
+            inner = (codes_l[l] @ xb.reshape(batch, 1, w + 1, r + 2)) * cols_l[l]        # (B, 1, K, r+2)
+            mixed = (codes_l[l].transpose(-1, -2) @ inner).reshape(batch, (w + 1) * (r + 2))
+            h = torch.addmm(base, mixed, getattr(self, f"mlp_a{l}"))
             if l + 1 < n_layers:
-                h = torch.nn.functional.silu(h)
-        return h.reshape(batch, -1)
-
-
+                h = silu(h)
+        return h
 
 
 def build_graph(role: str, policy: GoalPolicy, *, crop_px=None, factor: int = 1) -> nn.Module:
