@@ -375,11 +375,12 @@ def report_lines(r: dict) -> list[str]:
 
 
 def keep_logs(folder: Path, json_file: Path | None) -> None:
-    """The children's logs next to the JSON figures (``<stem>.bridge.log``, ``<stem>.runtime.log``)."""
+    """The children's logs next to the JSON figures (``<stem>.bridge.log``, ``<stem>.runtime.log``,
+    ``<stem>.runtime_stdout.log``)."""
     if json_file is None:
         return
     json_file.parent.mkdir(parents=True, exist_ok=True)
-    for name, suffix in (("bridge.out", "bridge"), ("runtime.err", "runtime")):
+    for name, suffix in (("bridge.out", "bridge"), ("runtime.err", "runtime"), ("runtime.out", "runtime_stdout")):
         if (folder / name).exists():
             shutil.copyfile(folder / name, json_file.with_name(f"{json_file.stem}.{suffix}.log"))
 

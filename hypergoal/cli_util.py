@@ -14,9 +14,10 @@ import argparse
 import contextlib
 import json
 import logging
+import os
 import sys
 import textwrap
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from hypergoal.errors import HypergoalError, UsageError
@@ -97,7 +98,7 @@ def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = No
     stdout, error = sys.stdout, None
     _pending_document = [] if as_json else None
     try:
-        with contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext():
+        with _everything_to_stderr() if as_json else contextlib.nullcontext():
             try:
                 code = main(argv)
             except HypergoalError as err:
@@ -117,6 +118,31 @@ def run_cli(main: Callable[[list[str] | None], int], argv: list[str] | None = No
         return code
     finally:
         _pending_document = None
+
+
+@contextlib.contextmanager
+def _everything_to_stderr() -> Iterator[None]:
+    """Send to stderr what is printed to stdout, by Python and by native code alike (Zenoh's own log lines are
+    written to file descriptor 1 by its Rust logger), while a ``--json`` command runs; fd 1 is restored after, for
+    the JSON document. Where sys.stdout is not the process's fd 1 (captured in process), only Python's prints move."""
+    try:
+        native = sys.stdout.fileno() == 1 and sys.stderr.fileno() == 2
+    except (AttributeError, OSError, ValueError):
+        native = False
+    saved = None
+    if native:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if saved is not None:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _jsonable(value: Any) -> Any:

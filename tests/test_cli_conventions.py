@@ -68,6 +68,27 @@ def test_run_json_is_one_document_on_failure(tmp_path, args, code, phrase):
     assert proc.stderr.strip() == f"error: {document['error']}"  # the same sentence for people, and no traceback
 
 
+
+def test_native_log_lines_never_reach_the_json_document():
+    """Zenoh's Rust logger writes to file descriptor 1, not through sys.stdout; under --json its lines (here at debug
+    level, from a real Zenoh session opened inside the command) must land on stderr, stdout stays one document."""
+    script = (
+        "import zenoh\n"
+        "from hypergoal.cli_util import run_cli, print_summary\n"
+        "def main(argv):\n"
+        "    zenoh.init_log_from_env_or('debug')\n"
+        "    config = zenoh.Config()\n"
+        "    config.insert_json5('scouting/multicast/enabled', 'false')\n"
+        "    config.insert_json5('listen/endpoints', '[\"tcp/127.0.0.1:0\"]')\n"
+        "    zenoh.open(config).close()\n"
+        "    print_summary(['opened and closed'], {'result': 'ok', 'exit_code': 0}, True)\n"
+        "    return 0\n"
+        "raise SystemExit(run_cli(main, ['--json']))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert _json_tool(proc.stdout) == {"result": "ok", "exit_code": 0}
+    assert "zenoh" in proc.stderr and "DEBUG" in proc.stderr  # the native lines went to stderr, not lost
+
 def _parser_of(module: str, argv: list[str]) -> argparse.ArgumentParser:
     """The parser a command's main() builds, caught as it prints its help."""
     caught = []
