@@ -174,8 +174,9 @@ def test_the_wheel_holds_every_part_the_configs_and_the_shipped_data(wheel):
         for folder in variants.values():
             for path in (ROOT / "models" / folder).iterdir():
                 assert f"hypergoal/models/{folder}/{path.name}" in names, path
-    for goal in (ROOT / "examples").glob("*/*"):
-        assert f"hypergoal/examples/{goal.relative_to(ROOT / 'examples').as_posix()}" in names, goal
+    for goal in (ROOT / "examples").rglob("*"):
+        if goal.is_file():
+            assert f"hypergoal/examples/{goal.relative_to(ROOT / 'examples').as_posix()}" in names, goal
     metadata = zipfile.ZipFile(wheel).read(wheel.name.split("-py3")[0] + ".dist-info/METADATA").decode()
     assert "License-Expression: MIT" in metadata
 

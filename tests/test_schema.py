@@ -98,9 +98,9 @@ def test_an_independent_validator_accepts_every_shipped_file():
     for path in sorted(ROOT.glob("models/*/manifest.yaml")):
         manifest.validate(yaml.safe_load(path.read_text()))
     goal = _validator("goal.schema.json")
-    for path in sorted(ROOT.glob("examples/*/goal.json")):
+    for path in sorted(ROOT.glob("examples/**/goal.json")):  # examples/<task>/ and examples/tabletop/<kind>/
         goal.validate(json.loads(path.read_text()))
-        assert read_goal_scene(path).task == path.parent.name
+        assert read_goal_scene(path).task == path.relative_to(ROOT / "examples").parts[0]
     for schema, files in (("sim.schema.json", ["sim.yaml"]), ("runtime.schema.json", ["runtime.yaml"]),
                           ("tasks.schema.json", ["tasks.yaml"]), ("robot.schema.json", ["robots/panda.yaml"]),
                           ("arm.schema.json", ["robots/zenoh.yaml", "robots/can.yaml", "robots/sim.yaml"])):
