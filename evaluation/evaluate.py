@@ -421,9 +421,15 @@ def _main(argv: list[str] | None) -> int:
     lines = [f"{header['variant']} on {args.task} {args.difficulty}: success {summary['success_rate']:.2f}, auto "
              f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "
              f"recall {summary['detection_recall'] if summary['detection_recall'] is None else round(summary['detection_recall'], 2)}"
-             f" over {len(run.rollouts)} rollouts ({header['seconds']:.0f} s) -> {args.out}"]
+             f" over {len(run.rollouts)} rollouts{_perturbed(header)} ({header['seconds']:.0f} s) -> {args.out}"]
     print_summary(lines, {**header, **summary}, args.json)
     return 0
+
+
+def _perturbed(header: dict) -> str:
+    """" under --perturb camera:strong, --perturb-goal camera" for the summary line; "" unperturbed."""
+    words = [f"--{key.replace('_', '-')} {header[key]}" for key in ("perturb", "perturb_goal") if header[key] != "none"]
+    return f" under {', '.join(words)}" if words else ""
 
 
 def main(argv: list[str] | None = None) -> int:

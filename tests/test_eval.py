@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -14,6 +15,8 @@ from hypergoal.runtime.loop import GoalCheck
 from hypergoal.runtime.policy import Policy
 from tests.bundle_edit import force_epsilon
 from tests.export_fixtures import make_checkpoint
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +60,37 @@ def test_goal_detection_counts_against_the_simulator(bundle, tmp_path):
     assert report["auto_success_rate"] == 1.0 and report["success_rate"] == 0.0
     assert report["detection_accuracy"] == 0.0 and report["detection_recall"] is None
     assert report["perturb"] == "camera" and report["camera_perturbation"]["pixel_noise_std"] == 4.0
+    assert report["perturb_level"] == "standard" and report["perturb_goal"] == "none"
+
+
+def test_strong_camera_and_a_goal_photo_under_standard_on_a_shipped_bundle(tmp_path):
+    """A shipped bundle (models/drawer_gcbc; its camera is the simulator's 128 x 128 one) on reach, whose expert
+    episodes, one per rollout for the goal image, are short. Both perturbations are in the header with every value;
+    the rollouts are the same for any --workers; with the goal unperturbed the latent distances differ."""
+    shipped = ROOT / "models" / "drawer_gcbc"
+    both = ["--perturb", "camera:strong", "--perturb-goal", "camera:standard"]
+    proc = _eval(shipped, tmp_path / "a" / "report.json", *both)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert report["perturb"] == "camera:strong" and report["perturb_level"] == "strong"
+    assert report["camera_perturbation"] == {"pixel_noise_std": 8.0, "brightness": 0.3, "pose_jitter_m": 0.02,
+                                             "pose_jitter_rad": 0.04, "contrast": 0.2, "white_balance": 0.1,
+                                             "blur_sigma_px": [0.0, 1.5], "jpeg_quality": [30, 90]}
+    assert report["perturb_goal"] == "camera" and report["goal_perturb_level"] == "standard"
+    assert report["goal_camera_perturbation"] == {"pixel_noise_std": 4.0, "brightness": 0.15, "pose_jitter_m": 0.01,
+                                                  "pose_jitter_rad": 0.02, "contrast": 0.0, "white_balance": 0.0,
+                                                  "blur_sigma_px": [0.0, 0.0], "jpeg_quality": None}
+    assert "--perturb camera:strong, goal image: --perturb-goal camera" in (tmp_path / "a" / "report.md").read_text()
+    proc = _eval(shipped, tmp_path / "b" / "report.json", *both, "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    spread = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert spread["rollouts"] == report["rollouts"]
+    proc = _eval(shipped, tmp_path / "c" / "report.json", "--perturb", "camera:strong")
+    assert proc.returncode == 0, proc.stderr
+    plain_goal = json.loads((tmp_path / "c" / "report.json").read_text())
+    assert plain_goal["perturb_goal"] == "none" and "goal_camera_perturbation" not in plain_goal
+    for a, c in zip(report["rollouts"], plain_goal["rollouts"]):
+        assert a["final_distance"] != c["final_distance"]  # the same live frames, another goal latent
 
 
 def test_summary_rates():

@@ -163,6 +163,30 @@ def test_perturbed_reports_go_under_camera(models, env, tmp_path):
     assert in_grid == report(single) and in_grid["perturb"] == "camera"
 
 
+def test_levels_and_the_goal_perturbation_name_the_folder_and_older_reports_are_kept(models, env, tmp_path):
+    out = tmp_path / "results"
+    args = ["--tasks", "reach", "--models", f"gc={models / 'gcbc'}", "--difficulties", "d0", "--episodes", "1",
+            "--max-steps", "4", "--no-progress"]
+    proc = grid(env, out, *args, "--perturb", "camera:strong", "--perturb-goal", "camera")
+    assert proc.returncode == 0, proc.stderr
+    assert [p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()] == \
+        ["camera-strong_goal-camera/reach_gc_d0.json"]
+    written = report(out / "camera-strong_goal-camera" / "reach_gc_d0.json")
+    assert written["perturb"] == "camera:strong" and written["perturb_goal"] == "camera"
+    assert written["perturb_level"] == "strong" and written["goal_perturb_level"] == "standard"
+    # a report from before --perturb-goal (no such key, as docs/results/camera/*.json) is the unperturbed goal's
+    older = {k: v for k, v in written.items() if not k.startswith(("perturb_goal", "goal_"))}
+    (out / "camera").mkdir()
+    (out / "camera" / "reach_gc_d0.json").write_text(json.dumps({**older, "perturb": "camera"}))
+    proc = grid(env, out, *args, "--perturb", "camera", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert [c["status"] for c in json.loads(proc.stdout)["cells"]] == ["kept"]
+    proc = grid(env, out, *args, "--perturb", "camera", "--perturb-goal", "camera:wild")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["error: unknown camera perturbation level 'wild'; the levels are: "
+                                                "mild, standard, strong (config/eval/perturbations.yaml)."]
+
+
 def test_model_specs():
     assert parse_model("gcbc") == Model("gcbc", variant="gcbc")
     assert parse_model("cal=goal") == Model("cal", variant="goal")
@@ -172,3 +196,4 @@ def test_model_specs():
     assert parse_model("x=./full").bundle == "./full"
     assert report_path(Path("docs/results"), "stack", "full2", "d1", "none") == Path("docs/results/stack_full2_d1.json")
     assert report_path(Path("r"), "stack", "full2", "d0", "camera") == Path("r/camera/stack_full2_d0.json")
+    assert report_path(Path("r"), "stack", "full2", "d0", None) == Path("r/stack_full2_d0.json")

@@ -1,4 +1,5 @@
-# Camera perturbation levels of hypergoal-eval --perturb camera[:LEVEL] (schema: docs/schemas/perturbations.schema.json).
+# Camera perturbation levels of hypergoal-eval --perturb camera[:LEVEL]
+# (schema: docs/schemas/perturbations.schema.json; documented in docs/results.md, "Camera perturbations").
 #
 # Per episode (one draw per rollout, seeded by the rollout's seed): the camera pose offset, the image gain
 # (brightness), contrast, white balance, blur sigma and JPEG quality. Per frame: the pixel noise and the JPEG
