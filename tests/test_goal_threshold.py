@@ -201,7 +201,7 @@ def test_old_configs_read_the_weight_as_zero():
     assert TrainConfig.from_dict({"losses": {"consistency_weight": 0.3}}).losses.consistency_weight == 0.3
 
 
-# -- a real training run ------------------------------------------------------------------------------------------------
+# -- a real training run -----------------------------------------------------------------------------------------------
 
 def test_a_training_run_with_the_term_carries_the_perturbed_calibration(tmp_path):
     path = write_demos(tmp_path / "d.hdf5", demos=8, frames=FRAMES)
