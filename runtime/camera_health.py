@@ -107,7 +107,7 @@ class CameraHealth:
             digest = zlib.crc32(flat[start:stop], digest)
         if digest != self._digest:
             self._digest, self._run, self._run_digest = digest, 1, None
-            return self._set("frozen", False, "")
+            return self._set("frozen", False, str)
         self._run += 1
         if self._run_digest is None:
             self._run_digest = frame_digest(image)
@@ -115,49 +115,56 @@ class CameraHealth:
             if frame_digest(image) != self._run_digest:  # the sampled rows repeat but the frame changed elsewhere
                 self._run, self._run_digest = 1, frame_digest(image)
                 return None
-            return self._set("frozen", True, f"the camera is frozen: {self._run} new frames in a row "
-                                             f"({self._run / self.rate_hz:.2f} s) carry the same bytes")
+            return self._set("frozen", True, lambda: f"the camera is frozen: {self._run} new frames in a row "
+                                                     f"({self._run / self.rate_hz:.2f} s) carry the same bytes")
         return None
 
     def _check(self, image: np.ndarray) -> str | None:
         self.checks += 1
         v = self._meter.measure(image, self._values)
-        a = self.stats.accepted
-        problem = None
-        low = v[0:3] < self._mean_low
-        k = int(np.argmax(self._mean_low - v[0:3]))
-        problem = self._set("dark", bool(low.any()),
-                            f"the camera frame is too dark: its {CHANNELS[k]} mean {v[k]:.1f} is below the "
-                            f"{self._mean_low[k]:.1f} accepted (the training frames' {a.channel_mean.low[k]:.1f}-"
-                            f"{a.channel_mean.high[k]:.1f} less {self.settings.brightness_tolerance:.0%})") or problem
-        high = v[0:3] > self._mean_high
-        k = int(np.argmax(v[0:3] - self._mean_high))
-        saturated = v[7] > self._saturated_high
-        what = (f"{v[7]:.1%} of its pixels are saturated, above the {self._saturated_high:.1%} accepted (the "
-                f"training frames' {a.saturated_fraction.high:.1%} + {self.settings.saturated_tolerance:.0%})"
-                if saturated else
-                f"its {CHANNELS[k]} mean {v[k]:.1f} is above the {self._mean_high[k]:.1f} accepted (the training "
-                f"frames' {a.channel_mean.low[k]:.1f}-{a.channel_mean.high[k]:.1f} plus "
-                f"{self.settings.brightness_tolerance:.0%})")
-        overexposed = bool(high.any() or saturated)
-        problem = self._set("overexposed", overexposed, f"the camera frame is overexposed: {what}") or problem
-        problem = self._set("blurred", bool(v[6] < self._sharpness_low) and not overexposed,
-                            f"the camera frame is blurred: its sharpness {v[6]:.4f} is below the "
-                            f"{self._sharpness_low:.4f} accepted (the training frames' {a.sharpness.low:.4f} less "
-                            f"{self.settings.sharpness_tolerance:.0%})") or problem
-        return problem
+        means = v[0:3]
+        dark = bool((means < self._mean_low).any())
+        saturated = bool(v[7] > self._saturated_high)
+        overexposed = saturated or bool((means > self._mean_high).any())
+        blurred = bool(v[6] < self._sharpness_low) and not overexposed
+        problem = self._set("dark", dark, lambda: self._dark_sentence(v))
+        problem = self._set("overexposed", overexposed, lambda: self._bright_sentence(v, saturated)) or problem
+        return self._set("blurred", blurred, lambda: self._blur_sentence(v)) or problem
 
-    def _set(self, condition: str, on: bool, sentence: str) -> str | None:
-        """Note ``condition`` on or off; logs and counts a change; returns ``sentence`` in strict mode when it
-        starts."""
+    def _dark_sentence(self, v: np.ndarray) -> str:
+        a, k = self.stats.accepted.channel_mean, int(np.argmax(self._mean_low - v[0:3]))
+        return (f"the camera frame is too dark: its {CHANNELS[k]} mean {v[k]:.1f} is below the "
+                f"{self._mean_low[k]:.1f} allowed (the training frames' accepted range {a.low[k]:.1f}-"
+                f"{a.high[k]:.1f} less {self.settings.brightness_tolerance:.0%})")
+
+    def _bright_sentence(self, v: np.ndarray, saturated: bool) -> str:
+        a = self.stats.accepted
+        if saturated:
+            return (f"the camera frame is overexposed: {v[7]:.1%} of its pixels are saturated, above the "
+                    f"{self._saturated_high:.1%} allowed (the training frames' accepted "
+                    f"{a.saturated_fraction.high:.1%} plus {self.settings.saturated_tolerance:.2f})")
+        k = int(np.argmax(v[0:3] - self._mean_high))
+        return (f"the camera frame is overexposed: its {CHANNELS[k]} mean {v[k]:.1f} is above the "
+                f"{self._mean_high[k]:.1f} allowed (the training frames' accepted range "
+                f"{a.channel_mean.low[k]:.1f}-{a.channel_mean.high[k]:.1f} plus "
+                f"{self.settings.brightness_tolerance:.0%})")
+
+    def _blur_sentence(self, v: np.ndarray) -> str:
+        return (f"the camera frame is blurred: its sharpness {v[6]:.4f} is below the {self._sharpness_low:.4f} "
+                f"allowed (the training frames' accepted low {self.stats.accepted.sharpness.low:.4f} less "
+                f"{self.settings.sharpness_tolerance:.0%})")
+
+    def _set(self, condition: str, on: bool, sentence) -> str | None:
+        """Note ``condition`` on or off; logs and counts a change; returns the sentence (``sentence()``) in strict
+        mode when it starts."""
         if on == (condition in self.active):
             return None
         if on:
             self.active.add(condition)
             self.counts[condition] += 1
             if self.mode == "strict":
-                return sentence
-            log.warning("camera check: %s; the model may not act on such frames as it was trained to", sentence)
+                return sentence()
+            log.warning("camera check: %s; the model may not act on such frames as it was trained to", sentence())
         else:
             self.active.discard(condition)
             log.warning("camera check: %s cleared", condition)

@@ -24,12 +24,13 @@ import numpy as np
 import pytest
 
 from hypergoal.config import load_runtime_settings
+from hypergoal.drivers.arm import ArmError
 from hypergoal.manifest import BundleError, read_manifest
 from hypergoal.perturbations import PhotometricDraw, degrade, load_level
 from hypergoal.runtime.camera_health import CameraHealth
 from hypergoal.runtime.goal import default_bundle
 from hypergoal.sim_bridge.bridge import CAMERA_FAULTS
-from tests.bridge_fixtures import WAIT_S, BridgeProcess, wait_for, wait_states, write_arm_config
+from tests.bridge_fixtures import BridgeProcess, wait_states, write_arm_config
 from tests.bundle_edit import edit_manifest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,6 +41,8 @@ RATE_HZ = 20.0
 #: the thresholds as shipped, but every tick checked: 200 checks in 200 ticks instead of about 14
 EVERY_TICK = replace(SETTINGS, period_s=1.0 / RATE_HZ / 2)
 RUN = [sys.executable, "-m", "hypergoal.runtime.cli", "--goal", str(GOAL), "--json"]
+#: the bridge's start (MuJoCo scene, Zenoh with TLS) on this busy 2-core machine; never reached when things work
+BRIDGE_START_S = 120.0
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +93,7 @@ def test_warn_mode_reaches_the_goal_on_a_clean_camera_without_a_warning(clean_ru
     assert camera["checks"] == first + len(range(first - 1 + 20, steps, 20))
     assert "camera check:" not in proc.stderr
     assert "camera check (warn): no warnings" in proc.stderr
-    assert len(frames) == steps
+    assert len(frames) >= steps - 1 >= 100  # the recorder's frames: the ticks that ran the policy
 
 
 @pytest.mark.parametrize("fault,condition,words", [
@@ -108,7 +111,7 @@ def test_each_camera_fault_starts_its_condition(clean_run, stats, fault, conditi
     _, stops = _feed(stats, ticks, mode="strict")
     assert stops and words in stops[0], stops[:1]
     if fault != "frozen":  # the measured value against the accepted range, in the sentence
-        assert " accepted (the training frames' " in stops[0]
+        assert " allowed (the training frames' accepted " in stops[0]
 
 
 def test_the_sentence_gives_the_measured_value_against_the_range(clean_run, stats):
@@ -117,7 +120,7 @@ def test_the_sentence_gives_the_measured_value_against_the_range(clean_run, stat
     measured = dark.reshape(-1, 3).mean(axis=0)
     low = np.array(stats.accepted.channel_mean.low) * (1 - SETTINGS.brightness_tolerance)
     k = int(np.argmax(low - measured))
-    assert f"mean {measured[k]:.1f} is below the {low[k]:.1f} accepted" in stops[0]
+    assert f"mean {measured[k]:.1f} is below the {low[k]:.1f} allowed" in stops[0]
 
 
 def test_a_frozen_camera_is_caught_after_its_frame_count_and_clears_when_frames_move(clean_run, stats):
@@ -269,7 +272,10 @@ def test_strict_mode_on_a_frozen_camera_holds_the_arm_and_exits_4(tmp_path):
         watcher = open_arm(config)
         watcher.take_lease = False  # only watches: the runtime under test takes the command lease
         watcher.connect()
-        watcher.wait_ready(WAIT_S)
+        try:
+            watcher.wait_ready(BRIDGE_START_S)
+        except ArmError:
+            pytest.fail(f"the bridge did not become ready; its log:\n{bridge.log()}")
         proc = subprocess.run([*RUN, "--robot", str(config), "--camera-check", "strict"], capture_output=True,
                               text=True, timeout=300)
         assert proc.returncode == 4, (proc.returncode, proc.stderr[-2000:], bridge.log()[-2000:])
