@@ -125,9 +125,10 @@ def _code_readouts(hyper: HyPoGen) -> dict[str, torch.Tensor]:
     """What :class:`HypernetActionGraph` reads of ``hyper``, from its parameters (float64 products).
 
     Per layer l (zero-padded to O = max out, I = max in) and update code c = [g, 1] (w + 1):
-      ``readout`` (L, w+1, N): c -> [26 quadratic-form rows | d_bias U_j, 0 | U_j^T A' | B'^T V_j]. The forms
-        c^T M c are, in order, the 10 Gram pairs of A (off-diagonal x2, / out*in), the update's mean mu, the bias
-        update's mean square, EPS, then the 10 Gram pairs of B, -mu, 1, 1: the 13 products of the two halves give
+      ``readout`` (L, w+1, N): c -> [2 (P + 3) quadratic-form rows | U_j^T A' | B'^T V_j | d_bias U_j, 0]. The
+        forms c^T M c are, in order, the P = r(r+1)/2 Gram pairs of A (off-diagonal x2, / out*in), the update's
+        mean mu, the bias update's mean square, EPS, then the P Gram pairs of B, -mu, 1, 1: the P + 3 products of
+        the two halves give
         var = |A B^T|^2 / n - mu^2 (+ EPS) and the bias update's mean square (+ EPS). A' = [A, (1^T A / n) su_j]
         and B' = [B, -(1^T B) sv_j] fold the mean's share into the probe update (coef A'B'^T); the 0 column keeps
         the state's constant 1.
@@ -161,8 +162,8 @@ def _code_readouts(hyper: HyPoGen) -> dict[str, torch.Tensor]:
     bias_square = torch.einsum("lvo,luo->lvu", centred, centred).unsqueeze(1) / n_bias.view(-1, 1, 1, 1)
     one = torch.zeros(n_layers, 1, w + 1, w + 1, dtype=torch.float64)
     one[..., w, w] = 1.0
-    forms = torch.cat([gram_a, mean, bias_square, EPS * one, gram_b, -mean, one, one], 1)  # (L, 26, w+1, w+1)
-    quad = forms.permute(0, 2, 1, 3).flatten(2)                                            # (L, w+1, 26 (w+1))
+    forms = torch.cat([gram_a, mean, bias_square, EPS * one, gram_b, -mean, one, one], 1)  # (L, 2P+6, w+1, w+1)
+    quad = forms.permute(0, 2, 1, 3).flatten(2)                                            # (L, w+1, (2P+6)(w+1))
     u = s["u"].permute(1, 0, 2, 3)                                                         # (L, K, O, p)
     v = torch.stack([_pad(t.detach().double(), i_max, -2) for t in hyper.probe_in])       # (L, K, I, p)
     su, sv = u.sum(2), v.sum(2)                                                            # (L, K, p)
@@ -206,6 +207,7 @@ class HypernetActionGraph(nn.Module):
         self.layout = hyper.layout
         k_blocks, w, r, p = hyper.n_blocks, hyper.width, hyper.rank, hyper.probe_rank
         n_layers, pp = len(hyper.layout.layers), p * p
+        self.half = r * (r + 1) // 2 + 3  # the quadratic forms per half (see _code_readouts)
         self.sizes = (k_blocks, w, r, p)
         with torch.no_grad():
             t = _code_readouts(hyper)
@@ -229,11 +231,12 @@ class HypernetActionGraph(nn.Module):
             self.register_buffer("code_b", s["code_b"][1:].float())                      # (K-1, L, 1, 2w)
             self.register_buffer("hidden_w", s["hidden_w"][:, 1:].float())               # (K, L-1, w, 2w)
             self.register_buffer("grad_w", s["grad_w"][:, :-1].float())                  # (K, L-1, w, w)
-            # the 13 products -> [var + EPS, bias mean square + EPS] / step^2, whose -1/2 power is [coef, bias scale]
-            combine = torch.zeros(k_blocks, 13, 2, dtype=torch.float64)
-            combine[:, :11, 0] = 1.0                       # the Gram products and -mu^2
-            combine[:, 11, 1] = 1.0                        # the bias update's mean square
-            combine[:, 12, :] = 1.0                        # EPS
+            # the products -> [var + EPS, bias mean square + EPS] / step^2, whose -1/2 power is [coef, bias scale]
+            half = self.half
+            combine = torch.zeros(k_blocks, half, 2, dtype=torch.float64)
+            combine[:, : half - 2, 0] = 1.0                # the Gram products and -mu^2
+            combine[:, half - 2, 1] = 1.0                  # the bias update's mean square
+            combine[:, half - 1, :] = 1.0                  # EPS
             self.register_buffer("combine", (combine / steps.square().view(-1, 1, 1)).float())
             self.floors = [EPS / float(step) ** 2 for step in steps]
             self.signs = None if bool((steps > 0).all()) else steps.sign().float()
@@ -282,7 +285,8 @@ class HypernetActionGraph(nn.Module):
         firsts = (silu(starts) @ self.first_w).split(1, 1)                                # K x (B, 1, 1, 2w)
         out_grads = out_grads.split(1, 1)                                                # K x (B, 1, 1, w)
         ones = torch.ones_like(out_grads[0][..., :1]).expand(batch, n_layers, 1, 1)
-        n_quad, n_ua = 26 * (w + 1), k_blocks * p * 2 * r
+        half = self.half
+        n_quad, n_ua = 2 * half * (w + 1), k_blocks * p * 2 * r
         state, codes, scales, forms = None, [], [], []
         for k in range(k_blocks):
             if k == 0:
@@ -305,8 +309,8 @@ class HypernetActionGraph(nn.Module):
             last = k + 1 == k_blocks
             y = code @ (self.readout[..., :n_quad] if last else self.readout)
             yq, ua, vb, bias_probe = (y, None, None, None) if last else y.split([n_quad, n_ua, n_ua, k_blocks * p + 1], -1)
-            q = yq.reshape(batch, n_layers, 26, w + 1) @ code.transpose(-1, -2)         # (B, L, 26, 1)
-            prod = q.reshape(batch, n_layers, 1, 2, 13).prod(-2)                          # (B, L, 1, 13)
+            q = yq.reshape(batch, n_layers, 2 * half, w + 1) @ code.transpose(-1, -2)   # (B, L, 2 half, 1)
+            prod = q.reshape(batch, n_layers, 1, 2, half).prod(-2)                        # (B, L, 1, half)
             scale = (prod @ self.combine[k]).clamp_min(self.floors[k]).pow(-0.5)         # (B, L, 1, 2)
             if self.signs is not None:
                 scale = scale * self.signs[k]
@@ -319,7 +323,7 @@ class HypernetActionGraph(nn.Module):
             forms.append(q)
         codes = torch.cat(codes, 2)                                                      # (B, L, K, w+1)
         scales = torch.cat(scales, 2)                                                    # (B, L, K, 2)
-        mean = torch.cat(forms, -1)[:, :, 10:11].transpose(-1, -2)                       # (B, L, K, 1)
+        mean = torch.cat(forms, -1)[:, :, half - 3: half - 2].transpose(-1, -2)          # (B, L, K, 1)
         cols = (scales @ self.scale_cols) * (mean @ self.mean_cols + self.mean_base)     # (B, L, K, r+2)
         codes_l, cols_l = codes.split(1, 1), cols.split(1, 1)
         h = torch.cat([latent_prev, latent_current, proprio_embed_prev, proprio_embed], -1)

@@ -314,3 +314,39 @@ def test_non_empty_out_needs_force(tmp_path):
     summary = yaml.safe_load(proc.stdout.strip().splitlines()[-1])
     assert summary["variant"] == "goal" and not (out / "keep.txt").exists()
     read_manifest(out)
+
+
+@pytest.mark.parametrize("blocks, rank, probe_rank", [(2, 4, 4), (3, 2, 3)])
+def test_the_full_policy_graph_gives_the_actions_of_policy_act_for_moved_parameters(tmp_path, blocks, rank,
+                                                                                    probe_rank):
+    """The hypernetwork + target-MLP graph of the full variant against ``policy.act``: in torch and through
+    onnxruntime at batch 1 and 3, with every parameter moved off its start (one step size negative, so the sign of
+    the refinement steps is taken through the graph too)."""
+    from hypergoal.export.graphs import build_graph
+    from hypergoal.export.onnx_io import export_graph
+    from tests.export_fixtures import tiny_config
+
+    cfg = tiny_config("full", {"blocks": blocks, "rank": rank, "probe_rank": probe_rank})
+    policy = build_policy(cfg, {"proprio_dim": 8, "action_dim": 8, "privileged_dim": 0, "image_size_px": 32})
+    g = torch.Generator().manual_seed(blocks)
+    with torch.no_grad():
+        for name, p in policy.named_parameters():
+            p.add_(0.2 * torch.randn(p.shape, generator=g))
+        policy.hyper.steps.copy_(torch.linspace(-0.05, 0.08, blocks))
+    policy.eval()
+    graph = build_graph("policy", policy)
+    z_dim, e_dim = cfg.model.latent_dim, cfg.model.proprio_embed_dim
+    inputs = [torch.randn(3, z_dim, generator=g) for _ in range(3)] + [torch.randn(3, e_dim, generator=g)
+                                                                       for _ in range(2)]
+    with torch.no_grad():
+        x = torch.cat([inputs[0], inputs[1], inputs[3], inputs[4]], -1)
+        ref = policy.theta(inputs[1], inputs[2]).forward(x).numpy()
+        torch.testing.assert_close(graph(*inputs), torch.from_numpy(ref), atol=1e-5, rtol=1e-5)
+    path = tmp_path / "policy.onnx"
+    export_graph(graph, "policy", tuple(t[:2] for t in inputs), path, metadata={})
+    names = ("latent_prev", "latent_current", "latent_goal", "proprio_embed_prev", "proprio_embed")
+    for batch in (1, 3):
+        session = open_session(path, batch=batch)
+        got = session.run(None, {n: t[:batch].numpy() for n, t in zip(names, inputs)})[0]
+        np.testing.assert_allclose(got, ref[:batch], atol=1e-5)
+    assert np.ptp(ref) > 0.1, "actions that do not vary would make the comparison vacuous"
