@@ -21,6 +21,8 @@ from hypergoal.export.bundle import export_bundle
 from hypergoal.runtime.policy import Policy
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the goal threshold the timed bundles carry (a checkpoint without its demos carries none; timing does not use it)
+TIMING_EPSILON = 1.5
 
 
 def main() -> None:
@@ -35,7 +37,7 @@ def main() -> None:
         kinds += [("fp32 dynamo", {"dynamo": True})] if args.dynamo else []
         for name, kw in kinds:
             start = time.monotonic()
-            result = export_bundle(args.checkpoint, Path(tmp) / name.replace(" ", "_"), log=lambda *_: None, **kw)
+            result = export_bundle(args.checkpoint, Path(tmp) / name.replace(" ", "_"), log=lambda *_: None, epsilon=TIMING_EPSILON, **kw)
             parity = result.parity[next((k for k in ("int8", "fp16") if kw.get(k)), "fp32")]
             rows[name] = {"export_s": time.monotonic() - start, "bundle_mb": sum(result.files.values()) / 1e6,
                           "joint_err_max_rad": parity["joint_max_abs_rad"],

@@ -37,6 +37,8 @@ from hypergoal.training.checkpoint import load_checkpoint
 from hypergoal.evaluation.rollout import TorchAgent
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the goal threshold the timed bundles carry (a checkpoint without its demos carries none; timing does not use it)
+TIMING_EPSILON = 1.5
 
 _RSS_PROBE = """
 import sys, time, numpy as np
@@ -144,11 +146,11 @@ def bench_variant(name: str, ckpt_path: Path, frames, joints, repeats: int, tmp:
         saved = VARIANT_GRAPHS["full"]
         VARIANT_GRAPHS["full"] = EARLIER_VARIANT_GRAPHS["full"]
         try:
-            export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None)
+            export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None, epsilon=TIMING_EPSILON)
         finally:
             VARIANT_GRAPHS["full"] = saved
     else:
-        export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None)
+        export_bundle(ckpt_path, bundle, force=True, log=lambda *_: None, epsilon=TIMING_EPSILON)
     policy = Policy.from_bundle(bundle)
     policy.set_goal(frames[-1])
     agent = TorchAgent(load_checkpoint(ckpt_path))
