@@ -12,6 +12,7 @@ from itertools import combinations
 
 import cv2
 import h5py
+import mujoco
 import numpy as np
 import pytest
 
@@ -106,8 +107,6 @@ def test_a_disturbed_scene_is_no_success(arm):
     assert arm.success()
     jnt = arm.model.joint("drawer_b_slide")
     arm.data.qpos[jnt.qposadr[0]] = 0.1
-    import mujoco
-
     mujoco.mj_forward(arm.model, arm.data)
     assert not arm.success()
 

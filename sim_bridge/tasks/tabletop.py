@@ -13,6 +13,7 @@ cabinet at the back. The cubes and plates are kept clear of the drawers' sweep, 
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -20,13 +21,13 @@ import mujoco
 import numpy as np
 
 from hypergoal.config import load_tasks_config
+from hypergoal.errors import ConfigError
 from hypergoal.sim_bridge import constants as C
 from hypergoal.sim_bridge.expert import GoHome, PushGeometry, pick, place_in_hand, push_strokes
 from hypergoal.sim_bridge.tasks import drawer as drawer_task
 from hypergoal.sim_bridge.tasks import objects, pick_place, stack, sweep
 from hypergoal.sim_bridge.tasks.base import (MAX_LAYOUT_DRAWS, Difficulty, Scene, Task, sample_layout, set_free_pose,
                                              set_static_pose)
-from hypergoal.errors import ConfigError
 
 CUBES = ("cube_a", "cube_b")
 PLATES = pick_place.PLATES
@@ -71,8 +72,10 @@ PUSH = PushGeometry(hover_z_m=sweep.HOVER_Z_M, push_z_m=sweep.PUSH_Z_M, pusher_h
 UNDISTURBED_M = 0.03
 
 
+@functools.lru_cache(maxsize=1)
 def goal_mixture() -> dict[str, float]:
-    """Goal kind -> probability, from ``config/tasks.yaml`` (``tabletop.goal_mixture``), normalised."""
+    """Goal kind -> probability, from ``config/tasks.yaml`` (``tabletop.goal_mixture``), normalised; read once per
+    process."""
     weights = load_tasks_config().tabletop.goal_mixture
     total = sum(weights.values())
     return {kind: weights.get(kind, 0.0) / total for kind in GOAL_KINDS}
@@ -80,7 +83,7 @@ def goal_mixture() -> dict[str, float]:
 
 def draw_goal(rng: np.random.Generator) -> int:
     """Index into :data:`GOALS`: a kind drawn with the mixture's weights, then one of its goals uniformly."""
-    mixture = goal_mixture()
+    mixture = dict(goal_mixture())
     kind = GOAL_KINDS[int(rng.choice(len(GOAL_KINDS), p=[mixture[k] for k in GOAL_KINDS]))]
     of_kind = [i for i, g in enumerate(GOALS) if g["kind"] == kind]
     return of_kind[int(rng.integers(len(of_kind)))]
