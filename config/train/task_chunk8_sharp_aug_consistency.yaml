@@ -1,7 +1,8 @@
 # task_chunk8_sharp_aug.yaml with the view consistency term in encoder pretraining (losses.consistency_weight,
 # training/losses.py consistency_loss): two independent augmentations of the same frame are pulled together relative
 # to the latent distance between different frames, so the goal scene under another exposure stays near its goal
-# image. Ablation against task_chunk8_sharp_aug.yaml: docs/training.md, "View consistency".
+# image. Its effect is read against task_chunk8_sharp_aug.yaml on the same data and seed: the checkpoints'
+# goal_calibration (clean / standard / strong detection accuracy, docs/export.md).
 data:
   image_size_px: 64
   chunk: 8
