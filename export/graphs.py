@@ -62,9 +62,10 @@ class ProprioGraph(nn.Module):
 
 
 #: initializers --int8 and --fp16 leave in float32: HyPoGen's read-outs of an update code (the buffer ``readout`` of
-#: the graphs' ``precomputed``), whose quadratic forms give an update's mean square; its variance is that minus the
-#: squared mean, which a coarser copy cancels (int8 moved a small model's joint targets by 209 rad)
-FULL_PRECISION = frozenset({"precomputed.readout"})
+#: the hypernet graphs' ``precomputed``; ``readout`` and ``readout_quad`` of the full variant's policy graph), whose
+#: quadratic forms give an update's mean square; its variance is that minus the squared mean, which a coarser copy
+#: cancels (int8 moved a small model's joint targets by 209 rad)
+FULL_PRECISION = frozenset({"precomputed.readout", "readout", "readout_quad"})
 
 
 class _Precomputed(nn.Module):
@@ -223,6 +224,8 @@ class HypernetActionGraph(nn.Module):
             self.register_buffer("alpha_b", torch.cat([ab[:, 0].flatten(), og_b.flatten()]).float())
             self.register_buffer("first_w", s["hidden_w"][:, 0].float())                # (K, w, 2w)
             self.register_buffer("readout", t["readout"].float())
+            # the last block needs only the quadratic forms (its own initializer, named in FULL_PRECISION)
+            self.register_buffer("readout_quad", t["readout"][..., : 2 * self.half * (w + 1)].float().contiguous())
             self.register_buffer("state0", t["state0"].float())
             self.register_buffer("select", t["select"][1:].float())                      # blocks 1..K-1
             e0 = nn.functional.silu(t["state0"] @ t["select"][0])
@@ -307,7 +310,7 @@ class HypernetActionGraph(nn.Module):
                 grads.insert(0, silu(grads[0] @ self.grad_w[k, l] + back[l]))
             code = torch.cat([torch.cat(grads, 1), ones], -1)                            # (B, L, 1, w+1)
             last = k + 1 == k_blocks
-            y = code @ (self.readout[..., :n_quad] if last else self.readout)
+            y = code @ (self.readout_quad if last else self.readout)
             yq, ua, vb, bias_probe = (y, None, None, None) if last else y.split([n_quad, n_ua, n_ua, k_blocks * p + 1], -1)
             q = yq.reshape(batch, n_layers, 2 * half, w + 1) @ code.transpose(-1, -2)   # (B, L, 2 half, 1)
             prod = q.reshape(batch, n_layers, 1, 2, half).prod(-2)                        # (B, L, 1, half)

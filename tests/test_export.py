@@ -178,9 +178,12 @@ def test_int8_reports_joint_error_and_refuses_beyond_its_bound(tmp_path, demos):
     result = export_bundle(ckpt, tmp_path / "ok", int8=True, int8_max_error_rad=1.0, **QUIET)
     err = result.parity["int8"]["joint_max_abs_rad"]
     assert 0 < err <= 1.0  # quantisation changes something, and not by much
-    assert read_manifest(tmp_path / "ok").raw["graphs"]["hypernet"]["int8"] is True
-    ops = {n.op_type for n in onnx.load(str(tmp_path / "ok" / "hypernet.onnx")).graph.node}
-    assert {"DynamicQuantizeLinear", "MatMulInteger"} <= ops
+    assert read_manifest(tmp_path / "ok").raw["graphs"]["policy"]["int8"] is True
+    model = onnx.load(str(tmp_path / "ok" / "policy.onnx"))
+    assert {"DynamicQuantizeLinear", "MatMulInteger"} <= {n.op_type for n in model.graph.node}
+    # the read-outs whose quadratic forms give the updates' variance stay float32 (a coarser copy cancels)
+    kept = {i.name: i.data_type for i in model.graph.initializer if i.name in ("readout", "readout_quad")}
+    assert kept == {"readout": onnx.TensorProto.FLOAT, "readout_quad": onnx.TensorProto.FLOAT}
     proc = _cli(ckpt, tmp_path / "tight", "--int8", "--int8-max-error-rad", str(err / 10))
     assert proc.returncode == 1 and "int8 quantisation moves joint targets" in proc.stderr
     assert not (tmp_path / "tight").exists()
