@@ -156,6 +156,7 @@ class Policy:
         np.copyto(self._z_goal, self.encode(image))
         if self.conditioning == "per_goal":
             self._head.run()
+            self._mlp.pack(self._theta[0])  # the weights stay until the next goal: one product a layer per step
             self.theta_computations += 1
         self._goal_set = True
         self.reset()
@@ -186,7 +187,9 @@ class Policy:
         else:
             if self.conditioning == "per_step":
                 self._head.run()
-            chunk = self._mlp(self._theta[0], self._x)
+                chunk = self._mlp(self._theta[0], self._x)
+            else:
+                chunk = self._mlp.packed(self._x)
         if self.conditioning == "per_step":
             self.theta_computations += 1
         action = self._ensemble(chunk.reshape(self.chunk, self.action_dim))
