@@ -88,9 +88,11 @@ def test_warn_mode_reaches_the_goal_on_a_clean_camera_without_a_warning(clean_ru
     assert camera["mode"] == "warn" and camera["statistics"] is True
     assert camera["warnings"] == {"dark": 0, "overexposed": 0, "blurred": 0, "frozen": 0}
     assert camera["active"] == []
-    # the first 5 ticks, then one a second (20 ticks at 20 Hz) after the last of those
+    # the first 5 ticks, then one a second (20 ticks at 20 Hz) after the last of those; a tick that held for want
+    # of a fresh observation (the first, on a busy machine) shows the monitor no frame
     steps, first = summary["steps"], SETTINGS.first_ticks
-    assert camera["checks"] == first + len(range(first - 1 + 20, steps, 20))
+    expected = first + len(range(first - 1 + 20, steps, 20))
+    assert expected - summary["safety"]["stale_observation"] <= camera["checks"] <= expected
     assert "camera check:" not in proc.stderr
     assert "camera check (warn): no warnings" in proc.stderr
     assert len(frames) >= steps - 1 >= 100  # the recorder's frames: the ticks that ran the policy
