@@ -381,10 +381,12 @@ STALL_S = 1.0
 def stall_bridge(tmp_path_factory):
     """A bridge of its own: these tests stop its process (SIGSTOP) and reset its connections."""
     proc = BridgeProcess(write_arm_config(tmp_path_factory.mktemp("can_stall"), "can", "canstall"), "can").start()
-    wait_for(lambda: "serving" in proc.log() or proc.proc.poll() is not None, "the bridge to serve",
-             timeout_s=3 * WAIT_S, poll_s=0.1)
-    yield proc
-    proc.stop()
+    try:
+        wait_for(lambda: "serving" in proc.log() or proc.proc.poll() is not None, "the bridge to serve",
+                 timeout_s=3 * WAIT_S, poll_s=0.1)
+        yield proc
+    finally:  # also when it never came up: no bridge outlives the test
+        proc.stop()
 
 
 class Sender:

@@ -116,10 +116,12 @@ def bundle(tmp_path_factory) -> Path:
 def bridge(tmp_path):
     config = write_arm_config(tmp_path, "can", "trust")
     proc = BridgeProcess(config, "can").start()
-    can_config = load_arm_config(config).can
-    wait_for(lambda: _accepts(can_config.host, can_config.port), "the bridge's socketcand endpoint", poll_s=0.1)
-    yield proc
-    proc.stop()
+    try:
+        can_config = load_arm_config(config).can
+        wait_for(lambda: _accepts(can_config.host, can_config.port), "the bridge's socketcand endpoint", poll_s=0.1)
+        yield proc
+    finally:  # also when it never came up: no bridge outlives the test
+        proc.stop()
 
 
 def _accepts(host: str, port: int) -> bool:
