@@ -423,3 +423,22 @@ def test_manifest_reader_refuses_a_foreign_file(tmp_path):
     (tmp_path / "manifest.yaml").write_text("format: something-else\n")
     with pytest.raises(BundleError, match="not a hypergoal bundle manifest"):
         read_manifest(tmp_path)
+
+
+def test_the_packed_target_mlp_equals_the_one_on_theta_views():
+    """The G-variant's per-step MLP ([W | b]^T packed once per goal) gives what the MLP on theta's views gives, and
+    both the float64 reference; a new pack replaces the weights."""
+    from hypergoal.runtime.target_mlp import TargetMLP
+    from hypergoal.theta import ThetaLayout, mlp_forward
+
+    layout = ThetaLayout((20, 32, 16, 6))
+    rng = np.random.default_rng(4)
+    mlp = TargetMLP(layout)
+    for _ in range(2):
+        theta = rng.normal(0, 0.3, layout.size).astype(np.float32)
+        x = rng.normal(0, 1, 20).astype(np.float32)
+        reference = mlp_forward(theta.astype(np.float64)[None], layout, x.astype(np.float64)[None])[0]
+        mlp.pack(theta)
+        np.testing.assert_allclose(mlp.packed(x), reference, atol=1e-5)
+        np.testing.assert_allclose(mlp(theta, x), reference, atol=1e-5)
+        assert np.ptp(reference) > 0.1
