@@ -159,10 +159,14 @@ def query(session: zenoh.Session, key: str, message: dict[str, Any] | None, time
     payload = encode_control(message or {}, source=source, seq=0, stamp_ns=time.monotonic_ns())
     for reply in session.get(key, payload=payload, timeout=timeout_s):
         if reply.ok is None:
+            raw = reply.err.payload.to_bytes()
             try:
-                text = decode_control(reply.err.payload.to_bytes())[1].get("error", "")
-            except WireError:
-                text = "an unreadable error"
+                text = decode_control(raw)[1].get("error", "")
+            except WireError:  # not the arm's reply but Zenoh's own, e.g. its query timeout
+                said = raw[:200].decode("utf-8", "replace").strip()
+                if "timeout" in said.lower():
+                    break
+                text = f"Zenoh answered {said!r}" if said else "an empty error reply"
             raise ArmError(f"{key} was refused: {text}")
         try:
             return decode_control(reply.ok.payload.to_bytes())[1]

@@ -208,3 +208,24 @@ def test_a_client_started_first_waits_loses_nothing_and_sees_the_bridge_die(tmp_
         t0 = time.monotonic()
         arm.close()
         assert time.monotonic() - t0 < 3
+
+
+def test_a_query_zenoh_times_out_reads_as_no_reply_not_as_a_refusal():
+    """Zenoh answers a query whose queryable is too slow with its own error reply (b'Timeout', not the arm's wire
+    format); the driver must say no reply came, with the fix, not that the arm refused (real Zenoh session)."""
+    import zenoh
+
+    from hypergoal.drivers.zenoh_session import query
+    from hypergoal.wire import DropCounter
+
+    config = zenoh.Config()
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("listen/endpoints", '["tcp/127.0.0.1:0"]')
+    session = zenoh.open(config)
+    try:
+        slow = session.declare_queryable("test_timeout/ctl/info", lambda q: time.sleep(1.0))
+        with pytest.raises(ArmError, match=r"no reply to test_timeout/ctl/info within 0.2 s"):
+            query(session, "test_timeout/ctl/info", None, 0.2, DropCounter())
+        slow.undeclare()
+    finally:
+        session.close()
