@@ -59,5 +59,5 @@ def goal_threshold(ckpt: dict, path: Path, demos: list[HeldOutDemo], encode, eps
                                  f"where it is not, to calibrate the goal threshold on; pass --epsilon E "
                                  f"(bench/epsilon_closed_loop.py picks one from rollouts in the simulator).")
     log(f"goal threshold: epsilon {calibration['epsilon']:.4f} on {calibration['demos']} held-out demos ({where}), "
-        f"{calibration['positives']} goal / {calibration['negatives']} non-goal frames): {describe(calibration)}")
+        f"{calibration['positives']} goal / {calibration['negatives']} non-goal frames: {describe(calibration)}")
     return float(calibration["epsilon"]), dict(calibration), FROM_DEMOS
