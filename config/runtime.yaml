@@ -24,4 +24,5 @@ camera_check:
   saturated_tolerance: 0.2   # the share of blown-out pixels may exceed the accepted high by 0.2
   sharpness_tolerance: 0.5   # sharpness down to half the accepted low passes
   frozen_s: 0.5              # new frames with the same bytes for 0.5 s ...
-  frozen_frames_min: 3       # ... and at least 3 frames: a frozen camera
+  frozen_frames_min: 3       # ... and at least 3 frames,
+  frozen_motion_rad: 0.005   # ... while a joint moved more than 5 mrad: a frozen camera

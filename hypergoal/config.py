@@ -184,6 +184,8 @@ class CameraCheckSettings:
     frozen_s: float = spec("new frames with the same bytes for this long [s] make a frozen camera", gt=0, le=3600)
     frozen_frames_min: int = spec("and for at least this many frames (more than the bundle's training camera "
                                   "ever repeated)", ge=2, le=100_000)
+    frozen_motion_rad: float = spec("... while a measured joint moved by more than this [rad] (a still scene in the "
+                                    "simulator renders identical frames; a moving arm never does)", ge=0, le=1)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ config/runtime.yaml), against the bundle manifest's ``camera`` section (``hyperg
 and on every new frame (a new stamp; the same frame read again is not counted):
 
 - ``frozen``: new frames with the same bytes for ``frozen_s`` and at least ``frozen_frames_min`` frames (and more
-  than the longest run of identical frames of the training camera). Each frame costs a CRC-32 over
+  than the longest run of identical frames of the training camera), while a measured joint moved more than
+  ``frozen_motion_rad`` since the run began (a still arm in a still simulated scene renders the same bytes; a moving
+  arm in front of a working camera never does). Each frame costs a CRC-32 over
   :data:`SAMPLED_ROWS` evenly spaced rows (a few hundred bytes per row, no copy); when those repeat, the whole frame
   is hashed at the start and at the end of the run to confirm.
 
@@ -64,6 +66,8 @@ class CameraHealth:
         self.period_ticks = max(1, int(round(settings.period_s * rate_hz)))
         seen_run = 1 if stats is None else stats.frame_change.identical_run_max_frames
         self.frozen_frames = max(settings.frozen_frames_min, int(math.ceil(settings.frozen_s * rate_hz)), seen_run + 1)
+        self.frozen_motion_rad = settings.frozen_motion_rad
+        self._run_joints: np.ndarray | None = None
         self.counts = {c: 0 for c in CONDITIONS}
         self.active: set[str] = set()
         self.checks = 0
@@ -88,36 +92,48 @@ class CameraHealth:
                         "camera is detected (add them with python -m hypergoal.export.upgrade --camera-frames)")
 
     # -- per tick ------------------------------------------------------------------------------------------------------
-    def observe(self, step: int, image: np.ndarray, stamp_ns: int) -> str | None:
-        """Check the tick's frame (H, W, 3) uint8 taken at ``stamp_ns``; returns, in strict mode, the sentence to stop
-        with when a condition starts, else None."""
+    def observe(self, step: int, image: np.ndarray, stamp_ns: int,
+                joint_pos_rad: np.ndarray | None = None) -> str | None:
+        """Check the tick's frame (H, W, 3) uint8 taken at ``stamp_ns``, with the arm's measured joints (J,) [rad] at
+        that tick (None: not known, every repeat counts); returns, in strict mode, the sentence to stop with when a
+        condition starts, else None."""
         problem = None
         if stamp_ns != self._stamp_ns:  # a new frame
             self._stamp_ns = stamp_ns
-            problem = self._frozen(image)
+            problem = self._frozen(image, joint_pos_rad)
         if self.stats is not None and (step < self.first_ticks or step >= self._next_check):
             self._next_check = step + self.period_ticks
             problem = self._check(image) or problem
         return problem
 
-    def _frozen(self, image: np.ndarray) -> str | None:
+    def _frozen(self, image: np.ndarray, joint_pos_rad: np.ndarray | None) -> str | None:
         flat = image.reshape(-1)
         digest = 0
         for start, stop in self._rows:
             digest = zlib.crc32(flat[start:stop], digest)
         if digest != self._digest:
             self._digest, self._run, self._run_digest = digest, 1, None
+            self._run_joints = None if joint_pos_rad is None else np.array(joint_pos_rad, dtype=np.float64)
             return self._set("frozen", False, str)
         self._run += 1
         if self._run_digest is None:
             self._run_digest = frame_digest(image)
-        if self._run == self.frozen_frames and "frozen" not in self.active:
+        if self._run >= self.frozen_frames and "frozen" not in self.active:
+            if not self._moved_since_run_start(joint_pos_rad):
+                return None  # a still arm in a still scene: the simulator renders it byte for byte
             if frame_digest(image) != self._run_digest:  # the sampled rows repeat but the frame changed elsewhere
                 self._run, self._run_digest = 1, frame_digest(image)
                 return None
             return self._set("frozen", True, lambda: f"the camera is frozen: {self._run} new frames in a row "
                                                      f"({self._run / self.rate_hz:.2f} s) carry the same bytes")
         return None
+
+    def _moved_since_run_start(self, joint_pos_rad: np.ndarray | None) -> bool:
+        """Whether a measured joint moved more than ``frozen_motion_rad`` since the run of repeated frames began
+        (True when the joints are not known)."""
+        if joint_pos_rad is None or self._run_joints is None:
+            return True
+        return float(np.max(np.abs(np.asarray(joint_pos_rad) - self._run_joints))) > self.frozen_motion_rad
 
     def _check(self, image: np.ndarray) -> str | None:
         self.checks += 1

@@ -290,7 +290,7 @@ class ControlLoop:
                 break
             last_state = state
             if camera is not None:
-                problem = camera.observe(step, frame.image, frame.stamp_ns)
+                problem = camera.observe(step, frame.image, frame.stamp_ns, state.joint_pos_rad)
                 if problem:
                     g = self.safety.hold(state.joint_pos_rad, state.gripper, hold)
                     try:

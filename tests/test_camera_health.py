@@ -325,3 +325,18 @@ def test_upgrade_refuses_frames_of_another_task(tmp_path):
         f"error: {demos} holds demos of 'stack', not of the bundle's task 'pick_place'; collect frames of pick_place "
         f"with hypergoal-collect --task pick_place.")
     assert (copy / "manifest.yaml").read_bytes() == (SHIPPED / "manifest.yaml").read_bytes()
+
+
+def test_repeated_frames_of_a_still_arm_are_not_a_frozen_camera_but_of_a_moving_arm_are(clean_run, stats):
+    """The simulator renders a still scene byte for byte; repeats count as frozen only while a measured joint moves
+    more than ``frozen_motion_rad`` since they began."""
+    frame = clean_run[2][10]
+    still = CameraHealth(stats, "warn", RATE_HZ, SETTINGS, (128, 128, 3))
+    home = np.zeros(7)
+    for step in range(5 * still.frozen_frames):
+        still.observe(step, frame.copy(), step + 1, home + 0.5 * SETTINGS.frozen_motion_rad * (step % 2))
+    assert still.counts["frozen"] == 0 and not still.active
+    # the arm starts to move while the frames still repeat: frozen as soon as the motion exceeds the bound
+    moving = 2.0 * SETTINGS.frozen_motion_rad
+    still.observe(5 * still.frozen_frames, frame.copy(), 10 ** 6, home + moving)
+    assert still.active == {"frozen"}
