@@ -125,13 +125,14 @@ def test_a_changed_byte_or_a_missing_file_is_refused(bundles, tmp_path):
     import shutil
     copy = tmp_path / "b"
     shutil.copytree(bundles["full"][1], copy)
-    data = bytearray((copy / "hypernet.onnx").read_bytes())
+    graph = "policy.onnx"  # the full variant's hypernetwork and target MLP in one graph
+    data = bytearray((copy / graph).read_bytes())
     data[len(data) // 2] ^= 0x01
-    (copy / "hypernet.onnx").write_bytes(bytes(data))
+    (copy / graph).write_bytes(bytes(data))
     with pytest.raises(BundleError, match="does not match the sha256"):
         read_manifest(copy)
-    (copy / "hypernet.onnx").unlink()
-    with pytest.raises(BundleError, match="lacks hypernet.onnx"):
+    (copy / graph).unlink()
+    with pytest.raises(BundleError, match=f"lacks {graph}"):
         read_manifest(copy)
 
 
