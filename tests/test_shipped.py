@@ -16,11 +16,7 @@ INDEX = yaml.safe_load((ROOT / "models" / "index.yaml").read_text())
 SHIPPED = [(task, variant, folder) for task, variants in INDEX.items() for variant, folder in variants.items()]
 #: shipped bundles known to miss their example goal, and why; strict: one that starts reaching it fails the suite
 #: until it is taken off this list
-KNOWN_MISSES = {
-    ("pick_place", "goal"): "the G bundle places the cube on this scene but ends with the gripper 0.29 m from the goal "
-                            "pose, so its latent distance never falls below epsilon; it depends on the first step "
-                            "the arm-side acceleration limit shortens (0.040 -> 0.019 rad on joint 2)",
-}
+KNOWN_MISSES: dict[tuple[str, str], str] = {}  # (task, variant) -> why its example goal is missed
 
 
 def _example_cases():
