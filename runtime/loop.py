@@ -211,6 +211,16 @@ class ControlLoop:
             return 0
         return 1
 
+    def _hold_measured(self, joint_pos_rad: np.ndarray, gripper: float, hold: np.ndarray) -> int:
+        """Tell the arm to stay where it is measured (``hold`` (J,) is the preallocated target buffer [rad]); 1 if
+        that went out, 0 if the arm is gone."""
+        g = self.safety.hold(joint_pos_rad, gripper, hold)
+        try:
+            self.arm.send(hold, g)
+        except ArmFault:
+            return 0
+        return 1
+
     def run(self) -> RunResult:
         cfg, arm, policy, camera = self.cfg, self.arm, self.policy, self.camera
         arm.wait_ready(cfg.ready_timeout_s)
@@ -267,12 +277,7 @@ class ControlLoop:
                 for sink in self.sinks:
                     sink.record_hold(step, (now_ns - self.started_ns) * 1e-9, STALE_FLAG)
                 if last_state is not None:
-                    g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
-                    try:
-                        arm.send(hold, g)
-                        sent += 1
-                    except ArmFault:
-                        pass
+                    sent += self._hold_measured(last_state.joint_pos_rad, last_state.gripper, hold)
                 if now_ns - stale_since > stop_timeout_ns:
                     result = "safety_stop"
                     reason = (f"no fresh joint state and camera frame for {cfg.stop_timeout_s:g} s; the arm is "
@@ -292,12 +297,7 @@ class ControlLoop:
             if camera is not None:
                 problem = camera.observe(step, frame.image, frame.stamp_ns, state.joint_pos_rad)
                 if problem:
-                    g = self.safety.hold(state.joint_pos_rad, state.gripper, hold)
-                    try:
-                        arm.send(hold, g)
-                        sent += 1
-                    except ArmFault:
-                        pass
+                    sent += self._hold_measured(state.joint_pos_rad, state.gripper, hold)
                     result, steps = "safety_stop", step
                     reason = (f"camera check (strict): {problem}; the arm holds position (check the camera, or run "
                               f"with --camera-check warn)")
