@@ -21,7 +21,9 @@ def parser() -> argparse.ArgumentParser:
                    help="one or more demo HDF5 files or LeRobot dataset folders")
     p.add_argument("--out", required=True, type=Path, help="checkpoint to write (e.g. run/model.pt)")
     p.add_argument("--variant", choices=VARIANTS, help="overrides the config's model.variant")
-    p.add_argument("--config", type=Path, help="training YAML (default: config/train/default.yaml)")
+    p.add_argument("--config", type=Path,
+                   help="training YAML (default: the task's recipe config/train/<task>.yaml when every file holds "
+                        "demos of one task that has one, else config/train/default.yaml)")
     p.add_argument("--epochs", type=int, help="epochs of the policy stage (b), overriding the config")
     p.add_argument("--max-steps", type=int, help="cap on optimiser steps per stage (quick runs)")
     p.add_argument("--seed", type=int, default=0, help="training seed: weights, sampling, augmentation (default 0)")
@@ -52,6 +54,8 @@ def _main(argv: list[str] | None) -> int:
     from hypergoal.training.config import load_train_config
     from hypergoal.training.trainer import Trainer
 
+    if args.config is None:
+        args.config = _task_recipe(args.data)
     cfg = load_train_config(args.config).with_overrides(variant=args.variant, policy_epochs=args.epochs)
     trainer = Trainer(cfg, args.data, args.out, seed=args.seed, resume=args.resume, max_steps=args.max_steps,
                       encoder_from=args.encoder_from or args.pretrain_from,
@@ -64,6 +68,19 @@ def _main(argv: list[str] | None) -> int:
     if trainer.rank == 0:
         print_summary([line], summary, args.json)
     return 0
+
+
+def _task_recipe(paths: list[Path]) -> Path | None:
+    """config/train/<task>.yaml when every demo file is of one task that has a recipe, else None (default.yaml)."""
+    import logging
+
+    from hypergoal.training.config import task_recipe
+    from hypergoal.training.data import file_task
+
+    tasks = {file_task(path) for path in paths}
+    recipe = task_recipe(tasks.pop()) if len(tasks) == 1 and None not in tasks else None
+    logging.getLogger("hypergoal.train").info("training config: %s", recipe or "config/train/default.yaml")
+    return recipe
 
 
 def main(argv: list[str] | None = None) -> int:

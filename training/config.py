@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -11,6 +12,9 @@ from hypergoal.errors import ConfigError
 from hypergoal.schema import parse, spec, to_plain
 from hypergoal.training.data import DataConfig
 from hypergoal.training.models.config import ModelConfig
+
+#: what ``extends`` may name: a file of the same folder
+EXTENDS_PATTERN = r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*\.yaml$"
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,10 @@ class TrainConfig:
     The ``data`` and ``model`` sections are schema classes too (``DataConfig``, ``ModelConfig``), so the JSON
     Schema carries their limits as well."""
 
+    extends: str | None = spec(
+        "another config file of the same folder (e.g. task_chunk8_sharp_aug.yaml) whose settings this file starts "
+        "from: a section or setting given here replaces that file's, a list as a whole; resolved at loading, so a "
+        "checkpoint's config never carries it", default=None, pattern=EXTENDS_PATTERN)
     data: DataConfig = spec("which obs keys hold what and how frames become samples", default=DataConfig())
     model: ModelConfig = spec("the policy variant and its sizes", default=ModelConfig())
     optim: OptimConfig = spec("the optimiser", default=OptimConfig())
@@ -101,6 +109,43 @@ class TrainConfig:
 
 
 def load_train_config(path: Path | str | None = None) -> TrainConfig:
-    """Load ``config/train/default.yaml`` or ``path``."""
+    """Load ``config/train/default.yaml`` or ``path``, with the chain of files its ``extends`` names merged under
+    it (a setting in a file replaces the one of the file it extends)."""
     path = Path(path or config_path("train/default.yaml"))
-    return TrainConfig.from_dict(load_yaml(path), what=f"config file {path}")
+    return TrainConfig.from_dict(_resolved(path, ()), what=f"config file {path}")
+
+
+def task_recipe(task: str) -> Path | None:
+    """``config/train/<task>.yaml``, the recipe ``hypergoal-train`` uses for a task's demos when no ``--config`` is
+    given, or None when the task has none (then ``default.yaml``)."""
+    path = Path(config_path(f"train/{task}.yaml"))
+    return path if path.is_file() else None
+
+
+def _resolved(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
+    """The YAML mapping of ``path`` merged over the file it ``extends`` (recursively); ``extends`` removed."""
+    if path.resolve() in chain:
+        raise ConfigError(f"config file {path} extends itself through {' -> '.join(p.name for p in chain)}; "
+                          "remove one of the extends keys.")
+    raw = load_yaml(path)
+    if not isinstance(raw, Mapping) or not isinstance(raw.get("extends"), str):
+        return raw  # anything malformed is reported by TrainConfig.from_dict, naming the key
+    raw = dict(raw)
+    name = raw.pop("extends")
+    if not re.fullmatch(EXTENDS_PATTERN, name):
+        raise ConfigError(f"config file {path}: extends must match {EXTENDS_PATTERN}, a file of the same folder, "
+                          f"got {name!r}.")
+    base_path = path.parent / name
+    if not base_path.is_file():
+        raise ConfigError(f"config file {path} extends {base_path.name}, which is not in {path.parent}; "
+                          "name a training config of that folder.")
+    return _merged(_resolved(base_path, (*chain, path.resolve())), raw)
+
+
+def _merged(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``override``'s keys on top, mappings merged key by key, any other value (a list) replaced."""
+    out = dict(base) if isinstance(base, Mapping) else {}
+    for key, value in override.items():
+        both = isinstance(value, Mapping) and isinstance(out.get(key), Mapping)
+        out[key] = _merged(out[key], value) if both else value
+    return out

@@ -307,6 +307,17 @@ def _has_rewards(src: _DemoSource) -> bool:
     return isinstance(rewards, h5py.Dataset) and rewards.shape in ((src.length,), (src.length, 1))
 
 
+def file_task(path: Path | str) -> str | None:
+    """The simulated task a demo file was collected on (its ``env_args``), or None when the file does not say or
+    cannot be read (the demo store reports what is wrong with it)."""
+    try:
+        with h5py.File(path, "r") as file:
+            task = _env_kwargs(file).get("task")
+    except (OSError, ValueError):
+        return None
+    return task if isinstance(task, str) else None
+
+
 def _env_kwargs(file: h5py.File) -> dict[str, Any]:
     """``env_kwargs`` of ``data.attrs["env_args"]`` (task, difficulty, control_hz, image_size, ...), {} without."""
     try:
