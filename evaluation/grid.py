@@ -3,6 +3,7 @@
     hypergoal-grid --tasks T [T ...] --models NAME=VARIANT|NAME=BUNDLE_DIR [...] [--difficulties d0 d1 d2]
                    [--episodes N] [--seed S] [--perturb SPEC] [--perturb-goal SPEC] [--max-steps N]
                    [--workers N] [--ray ADDRESS] [--out docs/results] [--force] [--json]
+    hypergoal-grid --robustness --shipped [--tasks T ...] [--difficulties d0 d2] ...   # issue 18's table
 
 A model is NAME=VARIANT, the bundle models/index.yaml ships for each task (as ``hypergoal-eval --variant``), or
 NAME=BUNDLE_DIR, where ``{task}`` stands for the cell's task (``./full`` is a folder named like a variant); a bare
@@ -10,9 +11,15 @@ VARIANT means VARIANT=VARIANT. Every cell runs the same seeds, S to S + N - 1. C
 <out>/<task>_<NAME>_<d>.json (perturbed: in a subfolder named after the perturbation, --perturb camera <out>/camera/,
 --perturb camera:strong <out>/camera-strong/, with --perturb-goal camera <out>/camera-strong_goal-camera/), where
 bench/results_table.py reads it: the JSON
-report hypergoal-eval writes for the same arguments, through the same code, without its plots. Every bundle is
-verified for every task before the first rollout; a cell whose report is there already is kept unless --force, so
-a stopped grid resumes where it stopped. Exit codes: 0 done, 1 a bad model or a report in the way, 2 usage,
+report hypergoal-eval writes for the same arguments, through the same code, without its plots, plus
+``bundle_sha256`` (the sha256 of the bundle's SHA256SUMS: which bundle it was). ``--shipped`` takes every model
+models/index.yaml ships for each task (``--tasks`` default: every task it lists). ``--robustness`` runs, instead of
+one perturbation, every row of the robustness table (hypergoal.evaluation.grid_robustness: clean, camera:mild,
+camera, camera:strong, and the last two with the goal photo perturbed too; default difficulties d0 d2) into
+<out>/<folder of the row>/ with ``--out`` default docs/results/robustness, where bench/robustness_table.py reads
+them. Every bundle is verified for every task before the first rollout; a cell whose report is there already is
+kept unless --force (an error if it is of other settings or another bundle), so a stopped grid resumes where it
+stopped. Exit codes: 0 done, 1 a bad model or a report in the way, 2 usage,
 130 Ctrl-C (the reports written so far are kept).
 """
 
@@ -22,7 +29,7 @@ import json
 import re
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
@@ -32,6 +39,8 @@ from hypergoal.manifest import VARIANT_GRAPHS, read_manifest
 from hypergoal.parallel import CLUSTER_EXTRA, ray_connection
 from hypergoal.evaluation.compare import wilson_interval
 from hypergoal.evaluation.evaluate import PERTURB_HELP, run_eval, write_report
+from hypergoal.evaluation.grid_robustness import (ROBUSTNESS_DIFFICULTIES, ROBUSTNESS_FOLDER, ROWS, bundle_sha256,
+                                                  shipped_tasks)
 from hypergoal.perturbations import NO_PERTURB, Perturb, parse_perturb, perturb_folder
 from hypergoal.runtime.goal import check_variant, default_bundle, shipped_bundles
 
@@ -75,6 +84,8 @@ class Cell:
     bundle: Path | str
     report: Path
     keep: bool  # its report is there already and is kept
+    perturb: Perturb = NO_PERTURB
+    perturb_goal: Perturb = NO_PERTURB
 
 
 def parse_model(text: str) -> Model:
@@ -100,31 +111,43 @@ def report_path(out: Path, task: str, name: str, difficulty: str, folder: str | 
     return (out if folder in (None, "none") else out / folder) / f"{task}_{name}_{difficulty}.json"
 
 
-def plan(tasks: list[str], difficulties: list[str], models: list[Model], out: Path, *, episodes: int,
+def shipped_models(task: str) -> list[Model]:
+    """Every model models/index.yaml ships for ``task``, named after its variant."""
+    return [Model(variant, variant=variant) for variant in shipped_bundles(task)]
+
+
+def plan(tasks: list[str], difficulties: list[str], models: list[Model] | None, out: Path, *, episodes: int,
          first_seed: int, perturb: Perturb = NO_PERTURB, perturb_goal: Perturb = NO_PERTURB,
-         force: bool) -> list[Cell]:
-    """The grid's cells, task by task, model by model, difficulty by difficulty, once every bundle has been found
-    and verified for every task and every report already there found to be the cell's; else a GridError naming
-    the first that is not."""
+         conditions: list[tuple[Perturb, Perturb]] | None = None, force: bool) -> list[Cell]:
+    """The grid's cells, task by task, model by model (None: each task's shipped models), perturbation by
+    perturbation (``conditions``, (live, goal) pairs; None: ``perturb`` and ``perturb_goal``), difficulty by
+    difficulty, once every bundle has been found and verified for every task and every report already there found
+    to be the cell's; else a GridError naming the first that is not."""
     from hypergoal.sim_bridge.tasks import TASKS
 
-    for what, values in (("task", tasks), ("difficulty", difficulties), ("model name", [m.name for m in models])):
+    conditions = conditions or [(perturb, perturb_goal)]
+    for what, values in (("task", tasks), ("difficulty", difficulties),
+                         ("model name", [m.name for m in models or []])):
         twice = sorted({v for v in values if values.count(v) > 1})
         if twice:
             raise UsageError(f"the {what} {twice[0]} is given twice; give each once.")
     for task in tasks:
         if task not in TASKS:
             raise UsageError(f"unknown task {task!r}; tasks are: {', '.join(TASKS)}.")
+    if models is not None and not models:
+        raise UsageError("no model given; give --models or --shipped.")
     cells = []
     for task in tasks:
-        for model in models:
+        for model in models if models is not None else shipped_models(task):
             bundle = _checked_bundle(model, task)
-            for difficulty in difficulties:
-                report = report_path(out, task, model.name, difficulty, perturb_folder(perturb, perturb_goal))
-                asked = dict(zip(SAME_CELL_KEYS, (task, difficulty, episodes, first_seed, perturb.name,
-                                                  perturb_goal.name)))
-                keep = report.exists() and not force and _check_kept(report, asked)
-                cells.append(Cell(task, model, difficulty, bundle, report, keep))
+            sha256 = bundle_sha256(bundle)
+            for live, goal in conditions:
+                for difficulty in difficulties:
+                    report = report_path(out, task, model.name, difficulty, perturb_folder(live, goal))
+                    asked = dict(zip(SAME_CELL_KEYS, (task, difficulty, episodes, first_seed, live.name, goal.name)),
+                                 bundle_sha256=sha256)
+                    keep = report.exists() and not force and _check_kept(report, asked, bundle)
+                    cells.append(Cell(task, model, difficulty, bundle, report, keep, live, goal))
     return cells
 
 
@@ -151,9 +174,9 @@ def _checked_bundle(model: Model, task: str) -> Path | str:
     return bundle
 
 
-def _check_kept(report: Path, asked: dict) -> bool:
-    """True if ``report`` is the cell's (the same task, difficulty, episodes, first seed, perturbation); a GridError
-    if it is another's or unreadable."""
+def _check_kept(report: Path, asked: dict, bundle: Path | str) -> bool:
+    """True if ``report`` is the cell's (the same task, difficulty, episodes, first seed, perturbation and, where
+    the report records it, bundle); a GridError if it is another's or unreadable."""
     try:
         found = json.loads(report.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
@@ -167,6 +190,9 @@ def _check_kept(report: Path, asked: dict) -> bool:
         ours = ", ".join(f"{k} {asked[k]!r}" for k in differ)
         raise GridError(f"{report} holds {theirs} where this grid's cell has {ours}; pass --force to replace it or "
                         f"give another --out.")
+    if found.get("bundle_sha256", asked["bundle_sha256"]) != asked["bundle_sha256"]:
+        raise GridError(f"{report} is the report of another bundle than the one at {bundle} now (its SHA256SUMS "
+                        f"differs); pass --force to evaluate this one or give another --out.")
     return True
 
 
@@ -198,13 +224,21 @@ def _main(argv: list[str] | None) -> int:
                     meanings={EXIT_OK: "done: every cell has its report",
                               EXIT_INTERRUPTED: "stopped with Ctrl-C; finished cells keep their reports and the same "
                                                 "command goes on from there"})
-    p.add_argument("--tasks", nargs="+", required=True, metavar="TASK", help="simulated tasks, one row group each")
-    p.add_argument("--difficulties", nargs="+", choices=DIFFICULTIES, default=list(DIFFICULTIES), metavar="D",
-                   help="d0, d1 and/or d2 (default: all three)")
-    p.add_argument("--models", nargs="+", required=True, metavar="NAME=VARIANT|NAME=BUNDLE_DIR",
-                   help=f"VARIANT ({', '.join(VARIANT_GRAPHS)}): the bundle models/index.yaml ships for each task; "
-                        f"BUNDLE_DIR: a folder, {TASK_PLACEHOLDER} in it replaced by the task; NAME names the "
-                        f"reports; a bare VARIANT is VARIANT=VARIANT")
+    p.add_argument("--tasks", nargs="+", metavar="TASK", help="simulated tasks, one row group each (with --shipped: "
+                                                              "default every task models/index.yaml lists)")
+    p.add_argument("--difficulties", nargs="+", choices=DIFFICULTIES, default=None, metavar="D",
+                   help=f"d0, d1 and/or d2 (default: all three; with --robustness {' '.join(ROBUSTNESS_DIFFICULTIES)})")
+    models = p.add_mutually_exclusive_group(required=True)
+    models.add_argument("--models", nargs="+", metavar="NAME=VARIANT|NAME=BUNDLE_DIR",
+                        help=f"VARIANT ({', '.join(VARIANT_GRAPHS)}): the bundle models/index.yaml ships for each "
+                             f"task; BUNDLE_DIR: a folder, {TASK_PLACEHOLDER} in it replaced by the task; NAME names "
+                             f"the reports; a bare VARIANT is VARIANT=VARIANT")
+    models.add_argument("--shipped", action="store_true",
+                        help="every model models/index.yaml ships for each task, named after its variant")
+    p.add_argument("--robustness", action="store_true",
+                   help=f"every row of the robustness table ({'; '.join(r.label for r in ROWS)}) instead of one "
+                        f"--perturb; reports in <out>/<row's folder>/, --out default docs/results/{ROBUSTNESS_FOLDER} "
+                        f"(bench/robustness_table.py reads them)")
     p.add_argument("--episodes", type=positive_int, default=50, help="rollouts per cell")
     p.add_argument("--seed", type=int, default=10000, help="first seed of every cell; keep clear of the training "
                                                            "seeds")
@@ -221,28 +255,39 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--ray", metavar="ADDRESS", default=None,
                    help=f"run the rollouts as Ray tasks on the cluster at ADDRESS, one connection for the whole "
                         f"grid; needs {CLUSTER_EXTRA}")
-    p.add_argument("--out", type=Path, default=Path("docs/results"), help="results folder (default docs/results)")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default docs/results; with --robustness "
+                                                            f"docs/results/{ROBUSTNESS_FOLDER})")
     p.add_argument("--force", action="store_true", help="evaluate cells whose report is there already again")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     args = parse_args(p, argv)
-    models = [parse_model(text) for text in args.models]
-    perturb, perturb_goal = parse_perturb(args.perturb), parse_perturb(args.perturb_goal)
-    cells = plan(args.tasks, args.difficulties, models, args.out, episodes=args.episodes, first_seed=args.seed,
-                 perturb=perturb, perturb_goal=perturb_goal, force=args.force)
+    if args.tasks is None and not args.shipped:
+        raise UsageError("give --tasks (or --shipped, whose default is every task models/index.yaml lists).")
+    if args.robustness and (args.perturb, args.perturb_goal) != ("none", "none"):
+        raise UsageError("--robustness runs every row of the robustness table; leave out --perturb and "
+                         "--perturb-goal, or leave out --robustness to run one perturbation.")
+    models = None if args.shipped else [parse_model(text) for text in args.models]
+    tasks = args.tasks or shipped_tasks()
+    difficulties = args.difficulties or list(ROBUSTNESS_DIFFICULTIES if args.robustness else DIFFICULTIES)
+    args.out = args.out or Path("docs/results") / (ROBUSTNESS_FOLDER if args.robustness else "")
+    conditions = ([row.perturbations() for row in ROWS] if args.robustness
+                  else [(parse_perturb(args.perturb), parse_perturb(args.perturb_goal))])
+    cells = plan(tasks, difficulties, models, args.out, episodes=args.episodes, first_seed=args.seed,
+                 conditions=conditions, force=args.force)
     start, rows = time.monotonic(), []
     try:
         with ray_connection(args.ray):
             for k, cell in enumerate(cells, 1):
-                where = f"[{k}/{len(cells)}] {cell.task} {cell.model.name} {cell.difficulty}"
+                where = f"[{k}/{len(cells)}] {cell.task} {cell.model.name} {cell.difficulty}{_perturbed(cell)}"
                 if cell.keep:
                     print(f"{where}: kept {cell.report}", file=sys.stderr)
                     rows.append(_row(cell, json.loads(cell.report.read_text())))
                     continue
                 print(f"{where} -> {cell.report}", file=sys.stderr)
                 run = run_eval(cell.bundle, cell.task, cell.difficulty, args.seed, args.episodes,
-                               variant=cell.model.variant, max_steps=args.max_steps, perturb=perturb,
-                               perturb_goal=perturb_goal,
+                               variant=cell.model.variant, max_steps=args.max_steps, perturb=cell.perturb,
+                               perturb_goal=cell.perturb_goal,
                                progress=not args.no_progress, workers=args.workers, ray_address=args.ray)
+                run = replace(run, header={**run.header, "bundle_sha256": bundle_sha256(cell.bundle)})
                 write_report(cell.report, run, extras=False)
                 rows.append(_row(cell, {**run.header, **run.summary}))
     except KeyboardInterrupt:
@@ -258,6 +303,13 @@ def _main(argv: list[str] | None) -> int:
     print_summary(lines, {"out": str(args.out), "seconds": seconds, "evaluated": len(rows) - kept, "kept": kept,
                           "cells": rows}, args.json)
     return 0
+
+
+def _perturbed(cell: Cell) -> str:
+    """" camera:strong, goal camera" for the progress line; "" unperturbed."""
+    words = ([cell.perturb.name] if cell.perturb.camera else []) + \
+        ([f"goal {cell.perturb_goal.name}"] if cell.perturb_goal.camera else [])
+    return f" ({', '.join(words)})" if words else ""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from hypergoal.export.bundle import export_bundle
+from hypergoal.digests import sha256_file
 from hypergoal.evaluation.grid import Model, parse_model, report_path
 from tests.bundle_edit import edit_manifest
 from tests.export_fixtures import make_checkpoint
@@ -76,6 +77,8 @@ def test_each_cell_is_the_report_hypergoal_eval_writes(models, env, first_grid, 
                                   timeout=300, env=env)
             assert proc.returncode == 0, proc.stderr
             in_grid = report(out / f"{task}_{name}_d0.json")
+            shipped = models / ("models/goal_shipped" if name == "g" else "gcbc")
+            assert in_grid.pop("bundle_sha256") == sha256_file(shipped / "SHA256SUMS")  # which bundle it was
             assert in_grid == report(single)
             assert [r["seed"] for r in in_grid["rollouts"]] == [10000, 10001] and in_grid["perturb"] == "none"
     assert report(out / "reach_g_d0.json")["variant"] == "goal"
@@ -160,6 +163,7 @@ def test_perturbed_reports_go_under_camera(models, env, tmp_path):
                           text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     in_grid = report(out / "camera" / "reach_gc_d0.json")
+    assert in_grid.pop("bundle_sha256") == sha256_file(models / "gcbc" / "SHA256SUMS")
     assert in_grid == report(single) and in_grid["perturb"] == "camera"
 
 
@@ -197,3 +201,54 @@ def test_model_specs():
     assert report_path(Path("docs/results"), "stack", "full2", "d1", "none") == Path("docs/results/stack_full2_d1.json")
     assert report_path(Path("r"), "stack", "full2", "d0", "camera") == Path("r/camera/stack_full2_d0.json")
     assert report_path(Path("r"), "stack", "full2", "d0", None) == Path("r/stack_full2_d0.json")
+
+
+#: the robustness grid's folders, row by row (clean at the top of --out)
+ROBUSTNESS_FILES = ["reach_goal_d0.json", "camera-mild/reach_goal_d0.json", "camera/reach_goal_d0.json",
+                    "camera-strong/reach_goal_d0.json", "camera_goal-camera/reach_goal_d0.json",
+                    "camera-strong_goal-camera-strong/reach_goal_d0.json"]
+
+
+def test_the_robustness_grid_of_the_shipped_models_resumes_and_refuses_a_replaced_bundle(models, tmp_path):
+    shipped = tmp_path / "models"
+    shutil.copytree(models / "models", shipped)
+    env = {**os.environ, "HYPERGOAL_MODELS": str(shipped)}
+    out = tmp_path / "robustness"
+    args = ["--robustness", "--shipped", "--tasks", "reach", "--difficulties", "d0", "--episodes", "1",
+            "--max-steps", "4", "--no-progress"]
+    proc = grid(env, out, *args, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == sorted(ROBUSTNESS_FILES)
+    cells = json.loads(proc.stdout)["cells"]
+    assert [(c["model"], c["report"], c["status"]) for c in cells] == [
+        ("goal", str(out / name), "evaluated") for name in ROBUSTNESS_FILES]
+    spellings = [("none", "none"), ("camera:mild", "none"), ("camera", "none"), ("camera:strong", "none"),
+                 ("camera", "camera"), ("camera:strong", "camera:strong")]
+    digest = sha256_file(shipped / "goal_shipped" / "SHA256SUMS")
+    for name, (live, goal) in zip(ROBUSTNESS_FILES, spellings):
+        written = report(out / name)
+        assert (written["perturb"], written["perturb_goal"], written["variant"]) == (live, goal, "goal")
+        assert written["bundle_sha256"] == digest and written["episodes"] == 1
+
+    proc = grid(env, out, *args, "--json")  # nothing left to run
+    assert proc.returncode == 0, proc.stderr
+    assert [c["status"] for c in json.loads(proc.stdout)["cells"]] == ["kept"] * len(ROBUSTNESS_FILES)
+
+    shutil.rmtree(shipped / "goal_shipped")  # the shipped bundle replaced by another in the same folder
+    shutil.copytree(models / "gcbc", shipped / "goal_shipped")
+    proc = grid(env, out, "--robustness", "--tasks", "reach", "--models", f"goal={shipped / 'goal_shipped'}",
+                "--difficulties", "d0", "--episodes", "1", "--max-steps", "4", "--no-progress")
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [
+        f"error: {out / 'reach_goal_d0.json'} is the report of another bundle than the one at "
+        f"{shipped / 'goal_shipped'} now (its SHA256SUMS differs); pass --force to evaluate this one or give "
+        f"another --out."]
+
+
+def test_robustness_is_every_row_not_one_perturbation(models, env, tmp_path):
+    proc = grid(env, tmp_path / "r", "--robustness", "--shipped", "--perturb", "camera:strong")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: --robustness runs every row of the robustness table; leave out --perturb and --perturb-goal, or "
+        "leave out --robustness to run one perturbation."]
+    assert not (tmp_path / "r").exists()
