@@ -56,11 +56,14 @@ class CameraFrame:
 
 @dataclass(frozen=True)
 class SentCommand:
-    """What :meth:`Arm.send` put on the wire: joint targets (J,) [rad], gripper [0, 1], its sequence number."""
+    """What :meth:`Arm.send` put on the wire: joint targets (J,) [rad], gripper [0, 1], its sequence number;
+    ``written`` is False when the link was down and the command could not be written (the arm holds at its command
+    timeout)."""
 
     joint_targets_rad: np.ndarray
     gripper: float
     seq: int
+    written: bool = True
 
 
 class Arm(abc.ABC):

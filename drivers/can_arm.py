@@ -255,14 +255,15 @@ class CanArm(RemoteArm):
         if self._reader is None:
             raise ArmError("CanArm.connect() must be called before sending commands.")
         targets, gripper = self._check_command(joint_targets_rad, gripper)
-        if not self._write(encode_group(Group.COMMAND, targets, gripper, self._seq)):
+        written = self._write(encode_group(Group.COMMAND, targets, gripper, self._seq))
+        if not written:
             self.commands_not_sent += 1
             self._not_sent_in_outage += 1
             if self._not_sent_in_outage == 1:
                 log.warning("CAN link to %s is down: command %d and those after it are not sent until it is open "
                             "again (the arm holds at its command timeout)", self.config.robot_id, self._seq)
         sent = np.rint(targets / JOINT_LSB_RAD) * JOINT_LSB_RAD
-        return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq)
+        return SentCommand(sent, round(gripper / GRIPPER_LSB) * GRIPPER_LSB, self._seq, written)
 
     @property
     def host_lost(self) -> bool:

@@ -111,7 +111,9 @@ class LoopConfig:
 @dataclass
 class RunResult:
     """How a run ended. ``compute_ms`` (steps,): per tick, reading the arm + policy + safety filter (the send is
-    not included: on the in-process simulator it steps the physics and renders); ``lateness_ms``: tick start delay."""
+    not included: on the in-process simulator it steps the physics and renders); ``lateness_ms``: tick start delay;
+    ``commands_sent``: commands written to the link, holds included (one the driver could not write while its link
+    was down is not counted)."""
 
     result: str
     reason: str
@@ -206,20 +208,18 @@ class ControlLoop:
         hold = np.zeros(self.arm.robot.n_joints)
         g = self.safety.hold_commanded(state.joint_pos_rad, state.gripper, hold)
         try:
-            self.arm.send(hold, g)
+            return int(self.arm.send(hold, g).written)
         except ArmFault:
             return 0
-        return 1
 
     def _hold_measured(self, joint_pos_rad: np.ndarray, gripper: float, hold: np.ndarray) -> int:
         """Tell the arm to stay where it is measured (``hold`` (J,) is the preallocated target buffer [rad]); 1 if
         that went out, 0 if the arm is gone."""
         g = self.safety.hold(joint_pos_rad, gripper, hold)
         try:
-            self.arm.send(hold, g)
+            return int(self.arm.send(hold, g).written)
         except ArmFault:
             return 0
-        return 1
 
     def run(self) -> RunResult:
         cfg, arm, policy, camera = self.cfg, self.arm, self.policy, self.camera
@@ -253,9 +253,7 @@ class ControlLoop:
             next_ns += period_ns
             if self.stop.is_set():
                 if last_state is not None:
-                    g = self.safety.hold(last_state.joint_pos_rad, last_state.gripper, hold)
-                    arm.send(hold, g)
-                    sent += 1
+                    sent += self._hold_measured(last_state.joint_pos_rad, last_state.gripper, hold)
                 result, reason = "interrupted", "stopped by the operator (Ctrl-C); the arm holds position"
                 break
             if arm.estopped:
@@ -306,8 +304,7 @@ class ControlLoop:
             counts_before = [self.safety.counts[r] for r in REASONS] if self.sinks else None
             g = self.safety.filter(out.joint_targets_rad, out.gripper, state.joint_pos_rad, state.gripper, targets)
             compute_ms[step] = (time.perf_counter_ns() - tick_start) * 1e-6
-            arm.send(targets, g)
-            sent += 1
+            sent += arm.send(targets, g).written
             if first_command_ns is None:
                 first_command_ns = time.monotonic_ns()
             distances[step] = out.goal_distance

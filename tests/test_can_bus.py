@@ -393,7 +393,7 @@ class Sender:
     """The reference host (CanArm) commanding home at 50 Hz from a thread, as the runtime's loop does."""
 
     def __init__(self, arm):
-        self.arm, self.sent = arm, 0
+        self.arm, self.sent, self.written = arm, 0, 0
         self.go, self._stop = threading.Event(), threading.Event()
         self.go.set()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -402,7 +402,7 @@ class Sender:
     def _run(self) -> None:
         while not self._stop.is_set():
             if self.go.is_set():
-                self.arm.send(HOME, 1.0)
+                self.written += self.arm.send(HOME, 1.0).written  # what the control loop counts as sent
                 self.sent += 1
             self._stop.wait(0.02)
 
@@ -486,6 +486,7 @@ def test_a_reset_connection_reopens_and_every_command_is_delivered_or_counted_as
         sender.close()
         arm.close()
     assert 0 < arm.commands_not_sent < sender.sent
+    assert sender.written == sender.sent - arm.commands_not_sent  # send() says which commands were not written
     by_connection = sorted(after["sources"].items(), key=lambda item: int(item[0].rsplit(":", 1)[1]))
     sources = [counts for _, counts in by_connection[-2:]]  # this test's two connections, in order
     assert sum(s["received"] for s in sources) == sender.sent - arm.commands_not_sent
