@@ -23,9 +23,10 @@ import numpy as np
 from hypergoal.config import load_tasks_config
 from hypergoal.errors import ConfigError
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, PushGeometry, pick, place_in_hand, push_strokes
+from hypergoal.sim_bridge.expert import GoHome, pick, place_in_hand
 from hypergoal.sim_bridge.tasks import drawer as drawer_task
 from hypergoal.sim_bridge.tasks import objects, pick_place, stack, sweep
+from hypergoal.sim_bridge.tasks.tabletop_push import Obstacle, PusherGeometry, SweepRoute, sweep_strokes
 from hypergoal.sim_bridge.tasks.base import (MAX_LAYOUT_DRAWS, Difficulty, Scene, Task, sample_layout, set_free_pose,
                                              set_static_pose)
 
@@ -64,9 +65,12 @@ PUSH_AROUND_CUBE_M = 0.075
 PUSH_AROUND_PLATE_M = pick_place.PLATE_RADIUS_M + 0.04
 PUSH_AROUND_HANDLE_M = 0.08
 
-PUSH = PushGeometry(hover_z_m=sweep.HOVER_Z_M, push_z_m=sweep.PUSH_Z_M, pusher_half_m=sweep.PUSHER_HALF_M,
-                    object_half_m=C.CUBE_HALF_M, approach_gap_m=sweep.APPROACH_GAP_M, retreat_m=sweep.RETREAT_M,
-                    done_m=sweep.DONE_M, speed_m_s=sweep.PUSH_SPEED_M_S, max_strokes=sweep.MAX_STROKES)
+#: the tabletop pushes 4 mm higher than sweep: the fingers, which reach 15 mm below the TCP, then pass over the
+#: plates (1 cm high)
+PUSH_Z_M = sweep.PUSH_Z_M + 0.004
+PUSH = PusherGeometry(hover_z_m=sweep.HOVER_Z_M, push_z_m=PUSH_Z_M,
+                      standoff_m=C.CUBE_HALF_M + sweep.PUSHER_HALF_M, approach_gap_m=sweep.APPROACH_GAP_M,
+                      retreat_m=sweep.RETREAT_M, speed_m_s=sweep.PUSH_SPEED_M_S)
 
 #: success: a cube left alone (not the goal's) stays this close to where it started [m]
 UNDISTURBED_M = 0.03
@@ -237,17 +241,29 @@ class Tabletop(Task):
 
             return [*pick(top, stack.GRASP_Z_M, stack.HOVER_Z_M, stack.GRASP_TRIES, place), GoHome()]
         if kind == "sweep":
-            cube = goal["cube"]
-            other = CUBES[1 - CUBES.index(cube)]
-            zone = np.array(scene.poses[goal["zone"]][:2])
-
-            def obstacles(arm) -> list[tuple[np.ndarray, float]]:
-                return ([(arm.data.site(other).xpos[:2].copy(), PUSH_AROUND_CUBE_M)]
-                        + [(arm.data.site(p).xpos[:2].copy(), PUSH_AROUND_PLATE_M) for p in PLATES]
-                        + [(arm.data.site(f"{d}_handle").xpos[:2].copy(), PUSH_AROUND_HANDLE_M) for d in DRAWERS])
-
-            return [*push_strokes(cube, zone, PUSH, obstacles), GoHome()]
+            return [*sweep_strokes(self._sweep_route(scene, goal), PUSH), GoHome()]
         raise ValueError(f"unknown tabletop goal kind {kind!r}; kinds are: {', '.join(GOAL_KINDS)}.")
+
+    def _sweep_route(self, scene: Scene, goal: dict[str, str]) -> SweepRoute:
+        """The sweep goal's route: its zone, the cabinet's depth axis and handle line, what the push keeps clear of
+        (the other cube, the plates, the handles)."""
+        cube = goal["cube"]
+        other = CUBES[1 - CUBES.index(cube)]
+        cabinet = scene.poses["cabinet"]
+        handle_x = -drawer_task.DEPTH_M / 2 - drawer_task.HANDLE_STANDOFF_M
+
+        def obstacles(arm) -> list[Obstacle]:
+            return ([Obstacle(arm.data.site(other).xpos[:2].copy(), PUSH_AROUND_CUBE_M)]
+                    + [Obstacle(arm.data.site(p).xpos[:2].copy(), PUSH_AROUND_PLATE_M, low=True) for p in PLATES]
+                    + [Obstacle(arm.data.site(f"{d}_handle").xpos[:2].copy(), PUSH_AROUND_HANDLE_M)
+                       for d in DRAWERS])
+
+        # the cubes' row and the zones' row run across the table (world y) whatever the cabinet's yaw: the cube
+        # goes forward in world +x
+        return SweepRoute(cube=cube, zone_xy=np.array(scene.poses[goal["zone"]][:2]), zone_half_m=sweep.ZONE_HALF_M,
+                          forward=np.array([1.0, 0.0]),
+                          handle_gap_m=lambda point: float(handle_x - _cabinet_frame(cabinet, point)[0]),
+                          obstacles=obstacles)
 
 
 def goal_summary(goal: dict[str, Any]) -> str:

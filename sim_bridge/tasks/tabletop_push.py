@@ -1,0 +1,185 @@
+"""The tabletop's sweep expert: face-on pushes that bring a cube into its zone from the robot's side.
+
+The pushes are sweep's (the closed fingers' broad side flat on a cube face, each stroke along a face normal and
+planned from where the cube is then), with three rules for a scene that also holds another cube, two plates and
+the cabinet's handles just beyond the zones:
+
+- the cube aims at a point ``AIM_SHORT_M`` short of the zone's centre (toward the robot), and stops once it is
+  ``INSIDE_MARGIN_M`` inside the zone's edges, so a stroke that drifts carries it deeper into the zone rather than
+  past it toward the handles;
+- a stroke starts only where the pusher stays ``HANDLE_GAP_M`` in front of the handles' axis: the pusher never
+  comes down between a handle and its drawer (where pulling back would open the drawer);
+- when the cube's straight path to the zone would pass the other cube or a plate, it first goes forward (away from
+  the robot) until that path is clear, then across.
+
+A stroke whose cube path or pusher would pass an obstacle is never made; with no safe stroke left the expert stops.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+from hypergoal.sim_bridge.expert import Move, Replan, nearest_equivalent_yaw
+
+#: the cube aims this far short of the zone's centre, along the cabinet's depth axis toward the robot [m]
+AIM_SHORT_M = 0.02
+#: pushing stops once the cube's centre is this far inside each of the zone's edges [m]
+INSIDE_MARGIN_M = 0.015
+#: a stroke's start (the TCP, before it comes down) stays this far in front of the handles' axis [m]: the pusher
+#: reaches up to ~3.5 cm from the TCP (2 cm along the stroke, 2.5 cm across), the handle is 0.8 cm thick
+HANDLE_GAP_M = 0.06
+#: a stroke that would move the cube less than this is not made [m]
+MIN_STROKE_M = 0.005
+#: steps [m] in which the forward detour is lengthened until the way across is clear
+DETOUR_STEP_M = 0.01
+#: a stroke goes straight at its target, the pusher's face across that direction, when the nearest face normal is
+#: within this angle of it [rad]: the flat pusher, wider than the cube, turns the cube flush as it pushes, so the
+#: cube does not drift sideways as a push along a turned face normal makes it; else along the nearest face normal
+SQUARE_UP_MAX_RAD = math.radians(45.0)
+#: see :func:`_clear` [m]
+RELAX_M = 0.005
+MAX_STROKES = 6
+
+
+class Obstacle(NamedTuple):
+    """Something a push keeps clear of: ``centre_xy`` (2,) [m], ``radius_m`` [m] that the cube's path keeps from
+    it; ``low``: the pusher passes over it (a plate), so only the cube's path is checked against it."""
+
+    centre_xy: np.ndarray
+    radius_m: float
+    low: bool = False
+
+
+@dataclass(frozen=True)
+class SweepRoute:
+    """What the tabletop's sweep expert needs of the scene.
+
+    ``cube``: the site of the cube to push. ``zone_xy`` (2,) [m] the zone's centre, ``zone_half_m`` its half side
+    (zones are square and axis-aligned). ``forward`` (2,) unit vector, the cabinet's depth axis (from the robot
+    toward the zones). ``handle_gap_m(point)``: how far [m] the point (2,) lies in front of the handles' axis
+    (negative: beyond it). ``obstacles(arm)``: what the cube's path (and, unless low, the pusher's way from its
+    start to the cube) keeps clear of, where it is now."""
+
+    cube: str
+    zone_xy: np.ndarray
+    zone_half_m: float
+    forward: np.ndarray
+    handle_gap_m: Callable[[np.ndarray], float]
+    obstacles: Callable[[Any], list[Obstacle]]
+
+
+@dataclass(frozen=True)
+class PusherGeometry:
+    """Heights are TCP heights above the table [m]: ``hover_z_m`` travel, ``push_z_m`` pushing. ``standoff_m``: the
+    TCP's distance from the cube's centre when the pusher touches its face; ``approach_gap_m`` free space before a
+    stroke; ``retreat_m`` back-off along the stroke before lifting [m]; ``speed_m_s`` stroke speed [m/s]."""
+
+    hover_z_m: float
+    push_z_m: float
+    standoff_m: float
+    approach_gap_m: float
+    retreat_m: float
+    speed_m_s: float
+
+
+def segment_clearance_m(start: np.ndarray, end: np.ndarray, point: np.ndarray) -> float:
+    """Distance [m] from ``point`` (2,) to the segment ``start``-``end`` (each (2,))."""
+    d = end - start
+    u = 0.0 if float(d @ d) < 1e-12 else float(np.clip((point - start) @ d / (d @ d), 0.0, 1.0))
+    return float(np.linalg.norm(start + u * d - point))
+
+
+def _clear(start: np.ndarray, end: np.ndarray, blockers: list[Obstacle], cube_xy: np.ndarray | None = None,
+           *, pusher: bool = False) -> bool:
+    """Whether the segment ``start``-``end`` (each (2,) [m]) keeps every blocker's radius (only those that are not
+    low with ``pusher``). With ``cube_xy``, a blocker the cube is already nearer than its radius only needs the
+    segment to come no nearer than the cube is now, less ``RELAX_M``."""
+    for centre, radius, low in blockers:
+        if pusher and low:
+            continue
+        if cube_xy is not None:
+            radius = min(radius, float(np.linalg.norm(cube_xy - centre)) - RELAX_M)
+        if segment_clearance_m(start, end, centre) < radius:
+            return False
+    return True
+
+
+def inside_zone(route: SweepRoute, cube_xy: np.ndarray) -> bool:
+    """Whether the cube centre (2,) [m] is ``INSIDE_MARGIN_M`` inside every edge of the zone."""
+    return bool(np.all(np.abs(cube_xy - route.zone_xy) < route.zone_half_m - INSIDE_MARGIN_M))
+
+
+def leg_target(route: SweepRoute, cube_xy: np.ndarray, blockers: list[Obstacle]) -> np.ndarray:
+    """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else the
+    zone at the cube's own depth (along ``route.forward``) when the way across is clear; else the nearest point
+    straight forward, no deeper than the zone allows, from which the way across is; else the aim point."""
+    aim = route.zone_xy - route.forward * AIM_SHORT_M
+    if _clear(cube_xy, aim, blockers, cube_xy):
+        return aim
+    deepest_m = float((route.zone_xy - cube_xy) @ route.forward) + route.zone_half_m - INSIDE_MARGIN_M
+    for step in range(int(max(deepest_m, 0.0) / DETOUR_STEP_M) + 1):
+        via = cube_xy + route.forward * (step * DETOUR_STEP_M)
+        across = aim + route.forward * max(0.0, float((via - aim) @ route.forward))  # the zone at via's depth
+        if _clear(cube_xy, via, blockers, cube_xy) and _clear(via, across, blockers, cube_xy if step == 0 else None):
+            return via if step > 0 else across
+    return aim
+
+
+def stroke_directions(cube_yaw_rad: float, to_go: np.ndarray) -> list[np.ndarray]:
+    """Unit (2,) directions a stroke may push in: the cube's four face normals, with the one nearest ``to_go``
+    (2,) [m] replaced by ``to_go``'s own direction when it is within ``SQUARE_UP_MAX_RAD``."""
+    normals = [np.array([math.cos(cube_yaw_rad + k * math.pi / 2), math.sin(cube_yaw_rad + k * math.pi / 2)])
+               for k in range(4)]
+    distance = float(np.linalg.norm(to_go))
+    if distance < 1e-9:
+        return normals
+    direction = to_go / distance
+    nearest = max(range(4), key=lambda k: float(normals[k] @ direction))
+    if float(normals[nearest] @ direction) >= math.cos(SQUARE_UP_MAX_RAD):
+        normals[nearest] = direction
+    return normals
+
+
+def sweep_strokes(route: SweepRoute, geometry: PusherGeometry) -> list:
+    """The plan (one :class:`Replan`, which plans each stroke from where the cube is) that pushes ``route.cube``
+    into its zone; at most ``MAX_STROKES`` strokes."""
+    g = geometry
+
+    def stroke(arm, strokes_left: int) -> list:
+        site = arm.data.site(route.cube)
+        cube = site.xpos[:2].copy()
+        if inside_zone(route, cube) or strokes_left == 0:
+            return []
+        rot = site.xmat.reshape(3, 3)
+        cube_yaw = math.atan2(rot[1, 0], rot[0, 0])
+        blockers = route.obstacles(arm)
+        to_go = leg_target(route, cube, blockers) - cube
+        best: tuple[float, np.ndarray] | None = None
+        for normal in stroke_directions(cube_yaw, to_go):
+            length = float(normal @ to_go)
+            start = cube - normal * (g.standoff_m + g.approach_gap_m)
+            safe = (length >= MIN_STROKE_M and route.handle_gap_m(start) >= HANDLE_GAP_M
+                    and _clear(cube, cube + normal * length, blockers, cube)
+                    and _clear(start, cube, blockers, cube, pusher=True))
+            if safe and (best is None or length > best[0]):
+                best = (length, normal)
+        if best is None:
+            return []
+        length, normal = best
+        # The TCP's x axis at yaw psi is (cos psi, sin psi): lay the fingers' broad side on the face.
+        yaw = nearest_equivalent_yaw(math.atan2(normal[1], normal[0]), math.pi)
+        start = cube - normal * (g.standoff_m + g.approach_gap_m)
+        end = cube + normal * (length - g.standoff_m)
+        back = end - normal * g.retreat_m
+        return [
+            Move(((*start, g.hover_z_m), (*start, g.push_z_m)), yaw, gripper=0.0, speed_m_s=g.speed_m_s),
+            Move(((*end, g.push_z_m),), yaw, gripper=0.0, speed_m_s=g.speed_m_s),
+            Move(((*back, g.push_z_m), (*back, g.hover_z_m)), yaw, gripper=0.0),
+            Replan(lambda now: stroke(now, strokes_left - 1)),
+        ]
+
+    return [Replan(lambda arm: stroke(arm, MAX_STROKES))]
