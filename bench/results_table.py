@@ -6,7 +6,8 @@ Reads <root>/**/<task>_<variant>_<d>.json (the reports bench/table_task.sh keeps
 <root>/**/<task>_<variant>_<d>/report.json (hypergoal-eval's --out folders); a cell found twice takes the later root.
 Reports of a --perturb run (docs/results/camera/, docs/results/camera-strong/, ...) fill a robustness column of their
 own, named after the difficulty and the perturbation: "d0, camera" (the standard level), "d0, camera:strong", and with
---perturb-goal "d0, camera:strong, goal camera".
+--perturb-goal "d0, camera:strong, goal camera". The shipped models' robustness reports (<root>/robustness/, from
+hypergoal-grid --robustness) are bench/robustness_table.py's, left out here.
 
 One row per (task, variant): success rate per difficulty, then auto-success, detection accuracy, recall and
 precision pooled over the unperturbed difficulties, and the per-step compute median.
@@ -19,6 +20,7 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+from hypergoal.evaluation.grid_robustness import ROBUSTNESS_FOLDER
 from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 
 # Run names: the chunk-8 models (config/train/task_chunk8.yaml) carry the bare variant name, "k1" marks the
@@ -83,6 +85,8 @@ def main() -> None:
     cells = defaultdict(dict)
     for root in args.root or ["docs/results"]:
         for path in sorted(Path(root).glob("**/*.json")):
+            if path.relative_to(root).parts[0] == ROBUSTNESS_FOLDER:
+                continue
             r = json.loads(path.read_text())
             name = path.stem if path.name != "report.json" else path.parent.name
             variant = name[len(r["task"]) + 1:].rsplit("_", 1)[0]
