@@ -123,13 +123,15 @@ def tables(cells: dict) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--root", type=Path, default=DEFAULT_ROOT,
-                   help=f"folder of robustness reports (default {DEFAULT_ROOT})")
+    p.add_argument("--root", type=Path, default=None,
+                   help=f"folder of robustness reports (default {DEFAULT_ROOT}; before any is written there, every "
+                        f"cell shows –)")
     args = p.parse_args(argv)
-    if not args.root.is_dir():
+    if args.root is not None and not args.root.is_dir():
         print(f"error: no folder {args.root}; give the --out of hypergoal-grid --robustness.", file=sys.stderr)
         return 2
-    cells, left_out = load_cells(args.root)
+    root = args.root or DEFAULT_ROOT
+    cells, left_out = load_cells(root) if root.is_dir() else ({}, [])
     print("\n".join(tables(cells)))
     if left_out:
         print("\nLeft out (their cells show –):\n" + "\n".join(f"- {line}" for line in left_out))
