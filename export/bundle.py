@@ -23,7 +23,7 @@ from hypergoal.errors import HypergoalError
 from hypergoal.export import calibrate, parity
 from hypergoal.export.graphs import FULL_PRECISION, build_graph
 from hypergoal.export.heldout import load_held_out, parity_demos, training_env
-from hypergoal.frame_stats import summarise
+from hypergoal.frame_stats import blur_sigma_at_camera, summarise
 from hypergoal.export.onnx_io import (DEFAULT_OPSET, example_inputs, export_graph, graph_io_spec,
                                      store_weights_fp16)
 from hypergoal.manifest import (CONDITIONING, DEFAULT_ENSEMBLE_DECAY, DEFAULT_GOAL_HOLD_TICKS, FORMAT_VERSION,
@@ -147,9 +147,12 @@ def camera_section(cfg: TrainConfig, frames_from: list, held_out: bool, log=prin
         return None
     where = "held-out validation demos" if held_out else "validation demos the checkpoint carries (not consecutive)"
     frames = sum(len(d.images) for d in frames_from)
+    camera_side_px = cfg.data.crop_px[2] if cfg.data.crop_px is not None else frames_from[0].images.shape[1]
     return summarise([d.images for d in frames_from], source=f"{frames} frames of {len(frames_from)} {where}",
-                     brightness=cfg.augment_brightness, contrast=getattr(cfg, "augment_contrast", 0.0),
-                     pixel_noise_std=cfg.augment_pixel_noise_std)
+                     brightness=cfg.augment_brightness, contrast=cfg.augment_contrast,
+                     pixel_noise_std=cfg.augment_pixel_noise_std, white_balance=cfg.augment_white_balance,
+                     blur_sigma_camera_px=blur_sigma_at_camera(cfg.augment_blur_sigma_px, camera_side_px,
+                                                               cfg.data.image_size_px))
 
 
 def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False, fp16: bool = False,

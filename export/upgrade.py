@@ -3,7 +3,8 @@
     python -m hypergoal.export.upgrade BUNDLE [BUNDLE ...] [--sign KEY]
     python -m hypergoal.export.upgrade BUNDLE [BUNDLE ...] --camera-frames DEMOS.hdf5 [DEMOS.hdf5 ...]
                                        [--train-config YAML | --augment-brightness B --augment-contrast C
-                                        --augment-pixel-noise-std S] [--sign KEY]
+                                        --augment-pixel-noise-std S --augment-white-balance W
+                                        --augment-blur-sigma-px SIGMA] [--sign KEY]
 
 Version 1 kept the graphs' sha256 in the manifest's ``files`` section, which left the manifest itself uncovered.
 This checks those digests, drops the section, validates the manifest against the version-2 schema and seals the
@@ -13,7 +14,9 @@ folder with ``SHA256SUMS`` over every file (signed with ``--sign``). A bundle th
 health monitor compares the live camera with (``hypergoal.frame_stats``), from demos the simulator rendered
 (``hypergoal-collect``: HDF5 files of the bundle's task, e.g. two expert episodes at each of d0-d2), and reseals the
 folder. The accepted range is widened by the photometric augmentation the model was trained with: the amounts in
-``--train-config`` (the training config file it was trained with) or given one by one (0 when not given).
+``--train-config`` (the training config file it was trained with) or given one by one (0 when not given); the blur
+sigma is the training's, at the encoder's input, and is scaled to the camera's resolution with the bundle's image
+section (crop or frame side over ``size_px``).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import yaml
 from hypergoal.cli_util import run_cli
 from hypergoal.digests import sha256_file
 from hypergoal.errors import UsageError
-from hypergoal.frame_stats import summarise
+from hypergoal.frame_stats import blur_sigma_at_camera, summarise
 from hypergoal.manifest import (MANIFEST_NAME, BundleError, read_manifest, validate_manifest,
                                 write_manifest)
 
@@ -82,9 +85,11 @@ def read_camera_frames(files: list[Path], task: str, image_key: str = "agentview
 
 
 def add_camera_stats(folder: Path, frame_files: list[Path], *, brightness: float = 0.0, contrast: float = 0.0,
-                     pixel_noise_std: float = 0.0, sign_key: Path | None = None) -> dict:
+                     pixel_noise_std: float = 0.0, white_balance: float = 0.0, blur_sigma_px: float = 0.0,
+                     sign_key: Path | None = None) -> dict:
     """Write the ``camera`` section of the (verified, version-2) bundle in ``folder`` from the demos in
-    ``frame_files`` and the training augmentation's amounts; reseals the folder. Returns the section."""
+    ``frame_files`` and the training augmentation's amounts (``blur_sigma_px`` at the encoder's input); reseals the
+    folder. Returns the section."""
     manifest = read_manifest(folder)
     tasks = manifest.doc.training.tasks
     if len(tasks) != 1:
@@ -96,8 +101,11 @@ def add_camera_stats(folder: Path, frame_files: list[Path], *, brightness: float
         raise UsageError(f"the frames in --camera-frames are {shape[0]}x{shape[1]} but {folder} takes "
                          f"{manifest.image_shape[0]}x{manifest.image_shape[1]} frames; collect them with the "
                          f"camera the bundle was trained on.")
+    image = manifest.doc.image
+    camera_side_px = image.crop_px[2] if image.crop_px is not None else image.height_px
     section = summarise(episodes, source=source, brightness=brightness, contrast=contrast,
-                        pixel_noise_std=pixel_noise_std)
+                        pixel_noise_std=pixel_noise_std, white_balance=white_balance,
+                        blur_sigma_camera_px=blur_sigma_at_camera(blur_sigma_px, camera_side_px, image.size_px))
     content = {k: v for k, v in manifest.raw.items() if k not in ("format", "format_version")}
     content["camera"] = section
     write_manifest(folder, content, sign_key=sign_key)
@@ -106,19 +114,22 @@ def add_camera_stats(folder: Path, frame_files: list[Path], *, brightness: float
 
 
 def augmentation_of(train_config: Path | None, args) -> dict[str, float]:
-    """The photometric augmentation amounts: from a training config file, else the options (0 when not given)."""
+    """The photometric augmentation amounts, as :func:`add_camera_stats` takes them: from a training config file,
+    else the options (0 when not given)."""
     if train_config is None:
         return {"brightness": args.augment_brightness, "contrast": args.augment_contrast,
-                "pixel_noise_std": args.augment_pixel_noise_std}
-    from hypergoal.training.config import TrainConfig
+                "pixel_noise_std": args.augment_pixel_noise_std, "white_balance": args.augment_white_balance,
+                "blur_sigma_px": args.augment_blur_sigma_px}
+    from hypergoal.training.config import load_train_config  # resolves the extends chain
 
     raw = yaml.safe_load(Path(train_config).read_text()) if Path(train_config).is_file() else None
     if not isinstance(raw, dict):
         raise UsageError(f"--train-config {train_config} is not a readable training config; give the YAML the "
                          f"model was trained with (config/train/).")
-    cfg = TrainConfig.from_dict(raw, what=f"training config {train_config}")
-    return {"brightness": float(cfg.augment_brightness), "contrast": float(getattr(cfg, "augment_contrast", 0.0)),
-            "pixel_noise_std": float(cfg.augment_pixel_noise_std)}
+    cfg = load_train_config(train_config)
+    return {"brightness": float(cfg.augment_brightness), "contrast": float(cfg.augment_contrast),
+            "pixel_noise_std": float(cfg.augment_pixel_noise_std), "white_balance": float(cfg.augment_white_balance),
+            "blur_sigma_px": float(cfg.augment_blur_sigma_px)}
 
 
 def _main(argv: list[str] | None) -> int:
@@ -134,6 +145,10 @@ def _main(argv: list[str] | None) -> int:
     p.add_argument("--augment-contrast", type=float, default=0.0, help="without --train-config: contrast 1 +- C")
     p.add_argument("--augment-pixel-noise-std", type=float, default=0.0,
                    help="without --train-config: Gaussian pixel noise [0-255 units]")
+    p.add_argument("--augment-white-balance", type=float, default=0.0,
+                   help="without --train-config: red gain 1 + w, blue gain 1 - w, w in +- W")
+    p.add_argument("--augment-blur-sigma-px", type=float, default=0.0,
+                   help="without --train-config: largest Gaussian blur sigma at the encoder's input [px]")
     args = p.parse_args(argv)
     aug = augmentation_of(args.train_config, args) if args.camera_frames else None
     for folder in args.bundles:

@@ -299,6 +299,10 @@ class CameraAugmentation:
     brightness: float = spec("image gain drawn from 1 +- this", ge=0, lt=1)
     contrast: float = spec("contrast around the mean drawn from 1 +- this", ge=0, lt=1)
     pixel_noise_std: float = spec("Gaussian pixel noise [0-255 units]", ge=0, lt=255)
+    white_balance: float = spec("warm/cool shift w drawn from +- this: red gain 1 + w, blue gain 1 - w", default=0.0,
+                                ge=0, lt=1)
+    blur_sigma_camera_px: float = spec("largest Gaussian blur sigma at the camera's resolution [px] (the training's "
+                                       "at the encoder's input x camera px / encoder px)", default=0.0, ge=0)
 
 
 @dataclass(frozen=True)

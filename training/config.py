@@ -13,6 +13,8 @@ from hypergoal.schema import parse, spec, to_plain
 from hypergoal.training.data import DataConfig
 from hypergoal.training.models.config import ModelConfig
 
+#: the largest augment_blur_sigma_px [px at the encoder's input]: its kernel (6 sigma + 1 taps) stays under 64 px
+AUGMENT_BLUR_SIGMA_MAX_PX = 10.0
 #: what ``extends`` may name: a file of the same folder
 EXTENDS_PATTERN = r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*\.yaml$"
 
@@ -84,6 +86,13 @@ class TrainConfig:
     augment_brightness: float = spec("image gain drawn per frame from 1 +- this (stages that see images)",
                                      default=0.0, ge=0, lt=1)
     augment_pixel_noise_std: float = spec("Gaussian pixel noise [0-255 units]", default=0.0, ge=0, lt=255)
+    augment_contrast: float = spec("spread about each frame's mean scaled by a factor drawn per frame from 1 +- "
+                                   "this", default=0.0, ge=0, lt=1)
+    augment_white_balance: float = spec("warm/cool shift w drawn per frame from +- this: red gain 1 + w, blue gain "
+                                        "1 - w", default=0.0, ge=0, lt=1)
+    augment_blur_sigma_px: float = spec("Gaussian blur sigma drawn per frame from [0, this] [px at "
+                                        "data.image_size_px, the encoder's input]", default=0.0, ge=0,
+                                        le=AUGMENT_BLUR_SIGMA_MAX_PX)
     threads: int = spec("torch intra-op threads", default=2, gt=0)
     val_batches: int = spec("validation batches per epoch", default=8, ge=0)
 

@@ -24,12 +24,16 @@ STAGES = ("pretrain", "policy", "finetune")
 
 class Objective(nn.Module):
     def __init__(self, policy: GoalPolicy, cfg: LossConfig, privileged_stats: tuple[torch.Tensor, torch.Tensor] | None,
-                 pad_px: int, brightness: float = 0.0, pixel_noise_std: float = 0.0):
+                 pad_px: int, brightness: float = 0.0, pixel_noise_std: float = 0.0, *, contrast: float = 0.0,
+                 white_balance: float = 0.0, blur_sigma_px: float = 0.0):
+        """``pad_px`` and the rest: the camera augmentation of every frame the encoder sees in training, as
+        ``TrainConfig``'s ``augment_*`` settings (``photometric_jitter``, ``random_shift``); 0 is off."""
         super().__init__()
         self.policy = policy
         self.cfg = cfg
         self.pad_px = pad_px
         self.brightness, self.pixel_noise_std = brightness, pixel_noise_std
+        self.contrast, self.white_balance, self.blur_sigma_px = contrast, white_balance, blur_sigma_px
         mean, scale = privileged_stats if privileged_stats is not None else (torch.zeros(0), torch.ones(0))
         self.register_buffer("privileged_mean", mean, persistent=False)
         self.register_buffer("privileged_scale", scale, persistent=False)
@@ -39,7 +43,9 @@ class Objective(nn.Module):
     def _encode(self, images: torch.Tensor) -> torch.Tensor:
         x = to_float_image(images)
         if self.training:
-            x = random_shift(photometric_jitter(x, self.brightness, self.pixel_noise_std), self.pad_px)
+            x = photometric_jitter(x, self.brightness, self.pixel_noise_std, contrast=self.contrast,
+                                   white_balance=self.white_balance, blur_sigma_px=self.blur_sigma_px)
+            x = random_shift(x, self.pad_px)
         return self.policy.encoder(x)
 
     def _consistency_views(self, stage: str, batch_size: int) -> int:

@@ -125,7 +125,9 @@ class Trainer:
                               f"state ({', '.join(cfg.data.privileged_keys)}) has {self.store.privileged_dim} "
                               f"dimensions; give one weight per dimension.")
         self.objective = Objective(self.policy, cfg.losses, self.privileged_stats, cfg.augment_pad_px,
-                                   cfg.augment_brightness, cfg.augment_pixel_noise_std)
+                                   cfg.augment_brightness, cfg.augment_pixel_noise_std,
+                                   contrast=cfg.augment_contrast, white_balance=cfg.augment_white_balance,
+                                   blur_sigma_px=cfg.augment_blur_sigma_px)
         self.progress = Progress()
         self._resume_state: dict[str, Any] | None = None
         self.progress_bar = progress_bar and self.rank == 0

@@ -63,18 +63,54 @@ def to_float_image(image_uint8: torch.Tensor) -> torch.Tensor:
 
 
 def photometric_jitter(image: torch.Tensor, brightness: float, pixel_noise_std: float,
-                       generator: torch.Generator | None = None) -> torch.Tensor:
-    """What a real camera does to a frame, for augmentation: (B, 3, S, S) in [0, 1] times a gain drawn per image
-    from [1 - brightness, 1 + brightness], plus Gaussian noise of ``pixel_noise_std`` [0-255 units] per pixel,
-    clipped to [0, 1] (the degradations of ``SimArm``'s camera perturbation)."""
-    if brightness <= 0 and pixel_noise_std <= 0:
+                       generator: torch.Generator | None = None, *, contrast: float = 0.0,
+                       white_balance: float = 0.0, blur_sigma_px: float = 0.0) -> torch.Tensor:
+    """What a real camera does to a frame, for augmentation, in the order of ``hypergoal.perturbations.degrade``:
+    (B, 3, S, S) in [0, 1] times a gain drawn per image from [1 - brightness, 1 + brightness]; the spread about
+    each image's mean (over its pixels and channels) scaled by a factor drawn from [1 - contrast, 1 + contrast];
+    a warm/cool shift w drawn from [-white_balance, white_balance] (red gain 1 + w, blue gain 1 - w); a Gaussian
+    blur of a sigma drawn from [0, blur_sigma_px] [px at this resolution] (:func:`gaussian_blur`); Gaussian noise
+    of ``pixel_noise_std`` [0-255 units] per pixel; clipped to [0, 1]. Every draw is per image. A degradation at
+    0 draws nothing, so the random stream of the ones that are on is what it was without it; all at 0 returns
+    ``image`` itself."""
+    if brightness <= 0 and pixel_noise_std <= 0 and contrast <= 0 and white_balance <= 0 and blur_sigma_px <= 0:
         return image
     b = image.shape[0]
     gain = 1.0 + brightness * (2.0 * torch.rand(b, 1, 1, 1, generator=generator) - 1.0)
     out = image * gain
+    if contrast > 0:
+        factor = 1.0 + contrast * (2.0 * torch.rand(b, 1, 1, 1, generator=generator) - 1.0)
+        mean = out.mean(dim=(1, 2, 3), keepdim=True)
+        out = (out - mean) * factor + mean
+    if white_balance > 0:
+        shift = white_balance * (2.0 * torch.rand(b, generator=generator) - 1.0)
+        out = out * torch.stack([1.0 + shift, torch.ones(b), 1.0 - shift], dim=1).view(b, 3, 1, 1)
+    if blur_sigma_px > 0:
+        out = gaussian_blur(out, blur_sigma_px * torch.rand(b, generator=generator), blur_sigma_px)
     if pixel_noise_std > 0:
         out = out + torch.randn(image.shape, generator=generator) * (pixel_noise_std / 255.0)
     return out.clamp(0.0, 1.0)
+
+
+def gaussian_blur(image: torch.Tensor, sigma_px: torch.Tensor, max_sigma_px: float) -> torch.Tensor:
+    """(B, C, H, W) blurred by a separable Gaussian of ``sigma_px`` (B,) [px], one sigma per image (0: unchanged),
+    with replicated edges. Each image's kernel has 2 * ceil(3 * ``max_sigma_px``) + 1 taps (``max_sigma_px`` >=
+    every sigma), normalised to sum 1 (a constant image stays); it is applied as one banded (out, in) matrix per
+    image and axis, the replicated edge folded into its first and last columns, by batched matrix products."""
+    b, _, h, w = image.shape
+    taps = torch.arange(-max(1, math.ceil(3.0 * max_sigma_px)), math.ceil(3.0 * max_sigma_px) + 1)
+    sigma = sigma_px.to(image).clamp_min(1e-3).view(b, 1)  # 1e-3 px: every tap but the centre's weighs 0
+    kernel = torch.exp(-0.5 * (taps.to(image).view(1, -1) / sigma) ** 2)
+    kernel = kernel / kernel.sum(dim=1, keepdim=True)  # (B, taps)
+
+    def banded(n: int) -> torch.Tensor:  # (B, n out, n in): out[i] = sum_t kernel[t] in[clamp(i + t)]
+        source = (torch.arange(n).view(n, 1) + taps.view(1, -1)).clamp(0, n - 1)  # (n, taps)
+        matrix = torch.zeros(b, n, n, dtype=image.dtype, device=image.device)
+        return matrix.scatter_add_(2, source.expand(b, n, -1).to(image.device),
+                                   kernel.view(b, 1, -1).expand(b, n, -1))
+
+    rows_blurred = image @ banded(w).transpose(1, 2).unsqueeze(1)  # along W
+    return banded(h).unsqueeze(1) @ rows_blurred  # along H
 
 
 def random_shift(image: torch.Tensor, pad_px: int, generator: torch.Generator | None = None) -> torch.Tensor:
