@@ -136,6 +136,10 @@ def plan(tasks: list[str], difficulties: list[str], models: list[Model] | None, 
             raise UsageError(f"unknown task {task!r}; tasks are: {', '.join(TASKS)}.")
     if models is not None and not models:
         raise UsageError("no model given; give --models or --shipped.")
+    for task in tasks:
+        if models is None and not shipped_models(task):
+            raise GridError(f"--shipped: models/index.yaml ships no model for {task}; leave {task} out of --tasks or "
+                            f"give --models.")
     cells = []
     for task in tasks:
         for model in models if models is not None else shipped_models(task):

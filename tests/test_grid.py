@@ -252,3 +252,8 @@ def test_robustness_is_every_row_not_one_perturbation(models, env, tmp_path):
         "error: --robustness runs every row of the robustness table; leave out --perturb and --perturb-goal, or "
         "leave out --robustness to run one perturbation."]
     assert not (tmp_path / "r").exists()
+    proc = grid(env, tmp_path / "r", "--robustness", "--shipped", "--tasks", "reach", "sweep")
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [
+        "error: --shipped: models/index.yaml ships no model for sweep; leave sweep out of --tasks or give --models."]
+    assert not (tmp_path / "r").exists()
