@@ -14,7 +14,8 @@ and of two consecutive frames: ``frame_change``, the mean absolute difference of
 
 :func:`summarise` turns the statistics of many frames (training or held-out frames) into the manifest's ``camera``
 section: the range seen (the 1st-99th percentile of each statistic over the frames), the range accepted (the range
-seen widened by the photometric augmentation the model was trained with, :func:`widen`), and the frame-to-frame
+seen widened by the photometric augmentation the model was trained with, :func:`widen`: partly measured on the
+frames rendered at the augmentation's ends, :func:`augmentation_extremes`), and the frame-to-frame
 change typical of that camera.
 """
 
@@ -99,33 +100,30 @@ def _ranges(values: np.ndarray) -> dict:
     return ranges
 
 
-def widen(seen: dict, *, brightness: float = 0.0, contrast: float = 0.0, pixel_noise_std: float = 0.0,
-          extremes: dict | None = None) -> dict:
+def widen(seen: dict, *, brightness: float = 0.0, pixel_noise_std: float = 0.0, extremes: dict | None = None
+          ) -> dict:
     """The range accepted: the range ``seen`` (as :func:`summarise` writes it) widened by the training
-    augmentation, in its own terms. ``extremes``, when given, is the range seen over the same frames as the
-    white-balance and blur ends render them (:func:`augmentation_extremes`: measured, not a formula, as what a
-    blur or a colour shift does to the sharpness depends on the scene); the range then starts as the union of the
-    two. A gain drawn from 1 +- ``brightness`` scales every channel's means and spreads by that factor
-    (the sharpness, normalised by the mean, stays); a contrast change of +- ``contrast`` around the mean scales the
-    spreads by 1 +- contrast and the sharpness by its square; Gaussian pixel noise of ``pixel_noise_std`` adds its
-    variance to each channel's spread and 20 x the grey image's noise variance (the Laplacian kernel's squared
-    weights sum to 20), over the darkest grey level accepted squared, to the sharpness. Means stay within 0-255;
-    the saturated fraction is not widened."""
+    augmentation. ``extremes``, when given, is the range of the same frames rendered at the ends of the
+    augmentation's contrast, white balance and blur (:func:`augmentation_extremes`): measured, not a formula, as
+    what those do to the channel means (contrast is about the frame's mean, white balance moves the grey level) and
+    to the sharpness depends on the scene; the range starts as the union of the two. Then, in their own terms: a
+    gain drawn from 1 +- ``brightness`` scales every channel's means and spreads by that factor (the sharpness,
+    normalised by the mean, stays); Gaussian pixel noise of ``pixel_noise_std`` adds its variance to each
+    channel's spread and 20 x the grey image's noise variance (the Laplacian kernel's squared weights sum to 20),
+    over the darkest grey level accepted squared, to the sharpness. Means stay within 0-255; the saturated
+    fraction is not widened."""
     if extremes is not None:
         seen = _union(seen, extremes)
     gain_lo, gain_hi = 1.0 - brightness, 1.0 + brightness
-    spread_lo, spread_hi = gain_lo * (1.0 - contrast), gain_hi * (1.0 + contrast)
     grey_noise_var = pixel_noise_std ** 2 * float(np.sum(np.square(GREY_WEIGHTS)))
     mean, std, sharp = seen["channel_mean"], seen["channel_std"], seen["sharpness"]
-    mean_low = [float(v) for v in np.asarray(mean["low"]) * gain_lo]
+    mean_low = [v * gain_lo for v in mean["low"]]
     grey_low = max(float(np.dot(GREY_WEIGHTS, mean_low)), 1.0)
     return {
-        "channel_mean": {"low": mean_low,
-                         "high": [min(float(v), 255.0) for v in np.asarray(mean["high"]) * gain_hi]},
-        "channel_std": {"low": [float(v) for v in np.asarray(std["low"]) * spread_lo],
-                        "high": [float(np.hypot(v, pixel_noise_std)) for v in np.asarray(std["high"]) * spread_hi]},
-        "sharpness": {"low": sharp["low"] * (1.0 - contrast) ** 2,
-                      "high": sharp["high"] * (1.0 + contrast) ** 2 + 20.0 * grey_noise_var / grey_low ** 2},
+        "channel_mean": {"low": mean_low, "high": [min(v * gain_hi, 255.0) for v in mean["high"]]},
+        "channel_std": {"low": [v * gain_lo for v in std["low"]],
+                        "high": [float(np.hypot(v * gain_hi, pixel_noise_std)) for v in std["high"]]},
+        "sharpness": {"low": sharp["low"], "high": sharp["high"] + 20.0 * grey_noise_var / grey_low ** 2},
         "saturated_fraction": dict(seen["saturated_fraction"]),
     }
 
@@ -141,24 +139,25 @@ def _union(a: dict, b: dict) -> dict:
     return out
 
 
-def augmentation_extremes(frames: Sequence[np.ndarray], *, white_balance: float = 0.0,
+def augmentation_extremes(frames: Sequence[np.ndarray], *, contrast: float = 0.0, white_balance: float = 0.0,
                           blur_sigma_camera_px: float = 0.0) -> Iterator[np.ndarray]:
-    """The ``frames`` (each (H, W, 3) uint8 RGB) as the ends of the training's white balance (red gain 1 +- w,
-    blue 1 -+ w) and blur (a Gaussian of ``blur_sigma_camera_px`` at this resolution, replicated edges, as the
-    trainer's) render them, one at a time: every combination of the ends that are on, the frames as they are left
-    out; nothing when both are off. Their statistics' range is what :func:`widen` takes as ``extremes``."""
-    shifts = [0.0] + ([white_balance, -white_balance] if white_balance > 0 else [])
-    sigmas = [0.0] + ([blur_sigma_camera_px] if blur_sigma_camera_px > 0 else [])
-    for shift in shifts:
-        for sigma in sigmas:
-            if shift == 0.0 and sigma == 0.0:
-                continue
-            gains = np.array([1.0 + shift, 1.0, 1.0 - shift], np.float32)
-            for frame in frames:
-                x = frame.astype(np.float32) * gains
-                if sigma > 0:
-                    x = cv2.GaussianBlur(x, (0, 0), sigmaX=sigma, borderType=cv2.BORDER_REPLICATE)
-                yield np.clip(np.rint(x), 0, 255).astype(np.uint8)
+    """The ``frames`` (each (H, W, 3) uint8 RGB) rendered at every corner of the training's contrast (spread about
+    the frame's mean x 1 +- c), white balance (red gain 1 + w, blue 1 - w, w = +- W) and blur (none, or a Gaussian
+    of ``blur_sigma_camera_px`` at this resolution with replicated edges, as the trainer's), in the trainer's order,
+    one frame at a time; an amount at 0 has the one corner "off"; nothing when all three are off. The range of
+    their statistics is what :func:`widen` takes as ``extremes``."""
+    factors = [1.0 - contrast, 1.0 + contrast] if contrast > 0 else [1.0]
+    shifts = [-white_balance, white_balance] if white_balance > 0 else [0.0]
+    sigmas = [0.0, blur_sigma_camera_px] if blur_sigma_camera_px > 0 else [0.0]
+    corners = [(f, w, s) for f in factors for w in shifts for s in sigmas if (f, w, s) != (1.0, 0.0, 0.0)]
+    for frame in frames:
+        image = frame.astype(np.float32)
+        for factor, shift, sigma in corners:
+            x = (image - image.mean()) * np.float32(factor) + image.mean()
+            x *= np.array([1.0 + shift, 1.0, 1.0 - shift], np.float32)
+            if sigma > 0:
+                x = cv2.GaussianBlur(x, (0, 0), sigmaX=sigma, borderType=cv2.BORDER_REPLICATE)
+            yield np.clip(np.rint(x), 0, 255).astype(np.uint8)
 
 
 def _identical_runs(digests: Sequence[int]) -> int:
@@ -174,7 +173,7 @@ def summarise(episodes: Iterable[np.ndarray], *, source: str, brightness: float 
               pixel_noise_std: float = 0.0, white_balance: float = 0.0, blur_sigma_camera_px: float = 0.0) -> dict:
     """The manifest's ``camera`` section from ``episodes``, each a (T, H, W, 3) uint8 sequence of consecutive
     frames of one camera (a demo): the statistics of every frame, their range seen and accepted (:func:`widen`
-    with the training augmentation's amounts, the white-balance and blur ends measured on these frames,
+    with the training augmentation's amounts, the contrast, white-balance and blur ends measured on these frames,
     :func:`augmentation_extremes`), and the frame-to-frame change within episodes. ``blur_sigma_camera_px`` is the
     training's largest blur sigma at this camera's resolution (its sigma at the encoder's input x camera px /
     encoder px). ``source`` says in words which frames they were. Raises ValueError with fewer than two frames in
@@ -191,7 +190,7 @@ def summarise(episodes: Iterable[np.ndarray], *, source: str, brightness: float 
         changes.extend(frame_change(a, b) for a, b in zip(frames, frames[1:]))
         runs.append(_identical_runs([frame_digest(f) for f in frames]))
         extremes.extend(meter.measure(f) for f in augmentation_extremes(
-            frames, white_balance=white_balance, blur_sigma_camera_px=blur_sigma_camera_px))
+            frames, contrast=contrast, white_balance=white_balance, blur_sigma_camera_px=blur_sigma_camera_px))
     if len(values) < 2 or not changes:
         raise ValueError("the camera statistics need at least two consecutive frames")
     seen = _ranges(np.asarray(values))
@@ -205,7 +204,7 @@ def summarise(episodes: Iterable[np.ndarray], *, source: str, brightness: float 
         "augmentation": {"brightness": float(brightness), "contrast": float(contrast),
                          "pixel_noise_std": float(pixel_noise_std), "white_balance": float(white_balance),
                          "blur_sigma_camera_px": float(blur_sigma_camera_px)},
-        "accepted": widen(seen, brightness=brightness, contrast=contrast, pixel_noise_std=pixel_noise_std,
+        "accepted": widen(seen, brightness=brightness, pixel_noise_std=pixel_noise_std,
                           extremes=_ranges(np.asarray(extremes)) if extremes else None),
         "frame_change": {"mean_abs_median": float(np.median(changes_arr)),
                          "mean_abs_p99": float(np.percentile(changes_arr, 99)),
