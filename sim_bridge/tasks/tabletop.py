@@ -64,11 +64,17 @@ MAX_ABS_Y_M = 0.34
 PUSH_AROUND_CUBE_M = 0.075
 PUSH_AROUND_PLATE_M = pick_place.PLATE_RADIUS_M + 0.04
 PUSH_AROUND_HANDLE_M = 0.08
+#: ... and the radii the pusher's way down and to the cube keeps [m]: the pusher reaches ~3.2 cm from the TCP, a
+#: cube's corner 2.8 cm from its centre, a handle is 0.8 cm thick; the pusher passes over the plates
+PUSHER_AROUND_CUBE_M = 0.065
+PUSHER_AROUND_HANDLE_M = 0.045
 
 #: the tabletop pushes 4 mm higher than sweep: the fingers, which reach 15 mm below the TCP, then pass over the
 #: plates (1 cm high)
 PUSH_Z_M = sweep.PUSH_Z_M + 0.004
-PUSH = PusherGeometry(hover_z_m=sweep.HOVER_Z_M, push_z_m=PUSH_Z_M,
+#: travel height between strokes [m]: lower than sweep's, for time (strokes are short, never over a handle)
+PUSH_HOVER_Z_M = 0.08
+PUSH = PusherGeometry(hover_z_m=PUSH_HOVER_Z_M, push_z_m=PUSH_Z_M,
                       standoff_m=C.CUBE_HALF_M + sweep.PUSHER_HALF_M, approach_gap_m=sweep.APPROACH_GAP_M,
                       retreat_m=sweep.RETREAT_M, speed_m_s=sweep.PUSH_SPEED_M_S)
 
@@ -253,10 +259,10 @@ class Tabletop(Task):
         handle_x = -drawer_task.DEPTH_M / 2 - drawer_task.HANDLE_STANDOFF_M
 
         def obstacles(arm) -> list[Obstacle]:
-            return ([Obstacle(arm.data.site(other).xpos[:2].copy(), PUSH_AROUND_CUBE_M)]
-                    + [Obstacle(arm.data.site(p).xpos[:2].copy(), PUSH_AROUND_PLATE_M, low=True) for p in PLATES]
-                    + [Obstacle(arm.data.site(f"{d}_handle").xpos[:2].copy(), PUSH_AROUND_HANDLE_M)
-                       for d in DRAWERS])
+            return ([Obstacle(arm.data.site(other).xpos[:2].copy(), PUSH_AROUND_CUBE_M, PUSHER_AROUND_CUBE_M)]
+                    + [Obstacle(arm.data.site(p).xpos[:2].copy(), PUSH_AROUND_PLATE_M, 0.0) for p in PLATES]
+                    + [Obstacle(arm.data.site(f"{d}_handle").xpos[:2].copy(), PUSH_AROUND_HANDLE_M,
+                                PUSHER_AROUND_HANDLE_M) for d in DRAWERS])
 
         # the cubes' row and the zones' row run across the table (world y) whatever the cabinet's yaw: the cube
         # goes forward in world +x

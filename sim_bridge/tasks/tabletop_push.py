@@ -32,26 +32,34 @@ INSIDE_MARGIN_M = 0.015
 #: a stroke's start (the TCP, before it comes down) stays this far in front of the handles' axis [m]: the pusher
 #: reaches up to ~3.5 cm from the TCP (2 cm along the stroke, 2.5 cm across), the handle is 0.8 cm thick
 HANDLE_GAP_M = 0.06
+#: a stroke moves the cube at most this far [m]: over a longer push the cube turns and slides along the pusher
+#: (toward the robot when pushed across), so the next stroke squares it up again
+MAX_STROKE_M = 0.09
 #: a stroke that would move the cube less than this is not made [m]
 MIN_STROKE_M = 0.005
+#: a cube this close to its crossing depth [m] crosses without another forward stroke
+DEPTH_TOLERANCE_M = 0.02
 #: steps [m] in which the forward detour is lengthened until the way across is clear
 DETOUR_STEP_M = 0.01
 #: a stroke goes straight at its target, the pusher's face across that direction, when the nearest face normal is
 #: within this angle of it [rad]: the flat pusher, wider than the cube, turns the cube flush as it pushes, so the
 #: cube does not drift sideways as a push along a turned face normal makes it; else along the nearest face normal
 SQUARE_UP_MAX_RAD = math.radians(45.0)
+#: the route to the zone keeps this much more than the obstacles' radii [m]: room for the cube's drift on the way
+ROUTE_MARGIN_M = 0.02
 #: see :func:`_clear` [m]
 RELAX_M = 0.005
-MAX_STROKES = 6
+MAX_STROKES = 8
 
 
 class Obstacle(NamedTuple):
-    """Something a push keeps clear of: ``centre_xy`` (2,) [m], ``radius_m`` [m] that the cube's path keeps from
-    it; ``low``: the pusher passes over it (a plate), so only the cube's path is checked against it."""
+    """Something a push keeps clear of: ``centre_xy`` (2,) [m]; ``radius_m`` [m] that the cube's path keeps from
+    it; ``pusher_radius_m`` [m] that the pusher's way down and to the cube keeps (0: the pusher passes over it,
+    as over a plate)."""
 
     centre_xy: np.ndarray
     radius_m: float
-    low: bool = False
+    pusher_radius_m: float
 
 
 @dataclass(frozen=True)
@@ -94,12 +102,13 @@ def segment_clearance_m(start: np.ndarray, end: np.ndarray, point: np.ndarray) -
 
 
 def _clear(start: np.ndarray, end: np.ndarray, blockers: list[Obstacle], cube_xy: np.ndarray | None = None,
-           *, pusher: bool = False) -> bool:
-    """Whether the segment ``start``-``end`` (each (2,) [m]) keeps every blocker's radius (only those that are not
-    low with ``pusher``). With ``cube_xy``, a blocker the cube is already nearer than its radius only needs the
+           *, pusher: bool = False, margin_m: float = 0.0) -> bool:
+    """Whether the segment ``start``-``end`` (each (2,) [m]) keeps every blocker's radius (its pusher radius with
+    ``pusher``) plus ``margin_m``. With ``cube_xy``, a blocker the cube is already nearer than that only needs the
     segment to come no nearer than the cube is now, less ``RELAX_M``."""
-    for centre, radius, low in blockers:
-        if pusher and low:
+    for centre, path_radius_m, pusher_radius_m in blockers:
+        radius = (pusher_radius_m if pusher else path_radius_m) + margin_m
+        if radius <= 0.0:
             continue
         if cube_xy is not None:
             radius = min(radius, float(np.linalg.norm(cube_xy - centre)) - RELAX_M)
@@ -114,18 +123,21 @@ def inside_zone(route: SweepRoute, cube_xy: np.ndarray) -> bool:
 
 
 def leg_target(route: SweepRoute, cube_xy: np.ndarray, blockers: list[Obstacle]) -> np.ndarray:
-    """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else the
-    zone at the cube's own depth (along ``route.forward``) when the way across is clear; else the nearest point
-    straight forward, no deeper than the zone allows, from which the way across is; else the aim point."""
+    """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else
+    straight forward to the aim point's depth (along ``route.forward``), or deeper, as far as the zone allows, until
+    the way across from there is clear: then across, so the crossing runs along a face the forward push squared
+    up; the aim point when no depth clears the way."""
     aim = route.zone_xy - route.forward * AIM_SHORT_M
-    if _clear(cube_xy, aim, blockers, cube_xy):
+    if _clear(cube_xy, aim, blockers, cube_xy, margin_m=ROUTE_MARGIN_M):
         return aim
+    forward_m = max(0.0, float((aim - cube_xy) @ route.forward))  # to the aim point's depth
     deepest_m = float((route.zone_xy - cube_xy) @ route.forward) + route.zone_half_m - INSIDE_MARGIN_M
-    for step in range(int(max(deepest_m, 0.0) / DETOUR_STEP_M) + 1):
-        via = cube_xy + route.forward * (step * DETOUR_STEP_M)
-        across = aim + route.forward * max(0.0, float((via - aim) @ route.forward))  # the zone at via's depth
-        if _clear(cube_xy, via, blockers, cube_xy) and _clear(via, across, blockers, cube_xy if step == 0 else None):
-            return via if step > 0 else across
+    for step in range(int(max(deepest_m - forward_m, 0.0) / DETOUR_STEP_M) + 1):
+        via = cube_xy + route.forward * (forward_m + step * DETOUR_STEP_M)
+        across = aim + route.forward * float((via - aim) @ route.forward)  # the zone at via's depth
+        if (_clear(cube_xy, via, blockers, cube_xy, margin_m=ROUTE_MARGIN_M)
+                and _clear(via, across, blockers, margin_m=ROUTE_MARGIN_M)):
+            return via if float((via - cube_xy) @ route.forward) > DEPTH_TOLERANCE_M else across
     return aim
 
 
@@ -170,6 +182,7 @@ def sweep_strokes(route: SweepRoute, geometry: PusherGeometry) -> list:
         if best is None:
             return []
         length, normal = best
+        length = min(length, MAX_STROKE_M)
         # The TCP's x axis at yaw psi is (cos psi, sin psi): lay the fingers' broad side on the face.
         yaw = nearest_equivalent_yaw(math.atan2(normal[1], normal[0]), math.pi)
         start = cube - normal * (g.standoff_m + g.approach_gap_m)
