@@ -98,7 +98,8 @@ def gaussian_blur(image: torch.Tensor, sigma_px: torch.Tensor, max_sigma_px: flo
     every sigma), normalised to sum 1 (a constant image stays); it is applied as one banded (out, in) matrix per
     image and axis, the replicated edge folded into its first and last columns, by batched matrix products."""
     b, _, h, w = image.shape
-    taps = torch.arange(-max(1, math.ceil(3.0 * max_sigma_px)), math.ceil(3.0 * max_sigma_px) + 1)
+    radius = max(1, math.ceil(3.0 * max_sigma_px))
+    taps = torch.arange(-radius, radius + 1)
     sigma = sigma_px.to(image).clamp_min(1e-3).view(b, 1)  # 1e-3 px: every tap but the centre's weighs 0
     kernel = torch.exp(-0.5 * (taps.to(image).view(1, -1) / sigma) ** 2)
     kernel = kernel / kernel.sum(dim=1, keepdim=True)  # (B, taps)
