@@ -60,6 +60,17 @@ def _pad(x: torch.Tensor, size: int, dim: int) -> torch.Tensor:
     return F.pad(x, (0, missing) if dim == -1 else (0, 0, 0, missing)) if missing else x
 
 
+def _gram_forms(dec: torch.Tensor, pairs: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+    """A factor's Gram pairs as symmetric quadratic forms of the code: decoder (L, n, out, r) -> M (L, n, P, n)
+    with c^T M_q c = (A^T A)_(i_q j_q) for A = dec c, from one product of the decoder with itself."""
+    n_layers, n, out, r = dec.shape
+    rows = dec.permute(0, 3, 1, 2).reshape(n_layers, r * n, out)                          # (L, (r, n), out)
+    gram = (rows @ rows.transpose(-1, -2)).view(n_layers, r, n, r, n).permute(1, 3, 0, 2, 4)  # D_i^T D_j: (r, r, L, n, n)
+    i, j = pairs
+    # the symmetric part of D_i^T D_j: (D_i^T D_j + D_j^T D_i) / 2
+    return ((gram[i, j] + gram[j, i]) / 2).permute(1, 2, 0, 3)
+
+
 def _linear_init(*shape: int, fan_in: int) -> nn.Parameter:
     """nn.Linear's default initialisation, U(-1/sqrt(fan_in), 1/sqrt(fan_in)), for a stacked weight or bias."""
     bound = 1.0 / math.sqrt(fan_in)
@@ -123,12 +134,19 @@ class HyPoGen(nn.Module):
 
     def precompute(self) -> dict[str, torch.Tensor]:
         """What every block reads, from the parameters: the probes and decoders padded to O = max out and
-        I = max in and stacked over the L layers, and the read-outs of an update code (see the module docstring)."""
-        specs, r, o_max, i_max = self.layout.layers, self.rank, self.out_max, self.in_max
+        I = max in and stacked over the L layers, and the read-outs of an update code (see the module docstring).
+
+        ``readout`` (L, w+1, Q (w+1) + 2r): a code c = [g, 1] -> M_q c for its Q = 2P + 1 quadratic forms c^T M_q c,
+        the P = r(r+1)/2 Gram pairs of A (off-diagonal ones x2, / out*in), those of B and the bias update's mean
+        square, then 1^T A / (out*in) and 1^T B (the update's mean is their dot product). ``readout_probes``
+        (L, w+1, K (2pr + p)): c -> U_j^T A, V_j^T B and U_j^T (centred bias update) for every block j.
+        ``centred_bias`` (L, w+1, O): c -> the centred
+        bias update (zero past each layer's out)."""
+        specs, r, o_max, i_max, k_blocks = self.layout.layers, self.rank, self.out_max, self.in_max, self.n_blocks
         u = torch.stack([_pad(t.permute(1, 0, 2).flatten(1), o_max, -2) for t in self.probe_out])  # (L, O, Kp)
         v = torch.stack([_pad(t.permute(1, 0, 2).flatten(1), i_max, -2) for t in self.probe_in])   # (L, I, Kp)
         w0 = torch.stack([_pad(_pad(t, i_max, -1), o_max, -2) for t in self.template.weights])    # (L, O, I)
-        u_k, v_k = u.unflatten(-1, (self.n_blocks, -1)), v.unflatten(-1, (self.n_blocks, -1))
+        u_k, v_k = u.unflatten(-1, (k_blocks, -1)), v.unflatten(-1, (k_blocks, -1))           # (L, O|I, K, p)
         decoders = []
         for dec, s in zip(self.decode, specs, strict=True):
             parts = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1).split([s.out_dim * r, s.in_dim * r, s.out_dim])
@@ -138,27 +156,22 @@ class HyPoGen(nn.Module):
         dec_a = decoder[..., : o_max * r].unflatten(-1, (o_max, r))                      # (L, w + 1, O, r)
         dec_b = decoder[..., o_max * r: (o_max + i_max) * r].unflatten(-1, (i_max, r))   # (L, w + 1, I, r)
         dec_bias = decoder[..., (o_max + i_max) * r:]                                    # (L, w + 1, O)
-        rows, cols = self.gram_pairs
-
-        def gram(dec: torch.Tensor) -> torch.Tensor:  # [g, 1] -> A^T A as a quadratic form: (L, w+1, pairs*(w+1))
-            full = torch.einsum("lvor,luos->lvrsu", dec, dec)
-            return full[:, :, rows, cols].flatten(-2)
-
-        # 1/(out*in) and the off-diagonal pairs' factor 2 are folded in, so the mean and the mean square of
-        # A B^T are plain dot products of the read-outs
-        per_entry = 1.0 / self.weight_count.unsqueeze(-1)                                 # (L, 1, 1)
-        pair_weight = self.gram_pair_weight.repeat_interleave(self.width + 1)
-        readout = torch.cat([
-            (dec_bias - dec_bias.sum(-1, keepdim=True) / self.bias_count) * self.out_mask,  # centred bias update
-            dec_a.sum(2) * per_entry, dec_b.sum(2),                                       # 1^T A / n, 1^T B
-            gram(dec_a) * pair_weight * per_entry, gram(dec_b),                           # (L, w+1, pairs*(w+1)) each
-            torch.einsum("lvor,loj->lvjr", dec_a, u).flatten(-2),                         # U_j^T A, every block j
-            torch.einsum("lvir,lij->lvjr", dec_b, v).flatten(-2)], -1)                    # V_j^T B
+        centred = (dec_bias - dec_bias.sum(-1, keepdim=True) / self.bias_count) * self.out_mask
+        n_weight = self.weight_count.view(-1, 1, 1)
+        forms = torch.cat([_gram_forms(dec_a, self.gram_pairs) * (self.gram_pair_weight.view(1, 1, -1, 1) / n_weight
+                                                                  .unsqueeze(-1)),
+                           _gram_forms(dec_b, self.gram_pairs),
+                           (centred @ centred.transpose(-1, -2)).unsqueeze(2) / self.bias_count.unsqueeze(-1)], 2)
+        probe_reads = torch.cat([torch.einsum("lvor,lokp->lvkpr", dec_a, u_k).flatten(-2),
+                                 torch.einsum("lvir,likp->lvkpr", dec_b, v_k).flatten(-2),
+                                 torch.einsum("lvo,lokp->lvkp", centred, u_k)], -1)     # (L, w + 1, K, 2pr + p)
         w, fw, bw = self.width, self.forward_weight, self.backward_weight
+        bias0 = torch.stack([_pad(t, o_max, -1) for t in self.template.biases]).unsqueeze(1)  # (L, 1, O)
         return {
-            "u": u_k.permute(2, 0, 1, 3), "readout": readout,                                # u (K, L, O, p)
-            "bias0": torch.stack([_pad(t, o_max, -1) for t in self.template.biases]).unsqueeze(1),  # (L, 1, O)
+            "u": u_k.permute(2, 0, 1, 3), "readout": forms.flatten(2), "factor_sums": torch.cat([dec_a.sum(2) / n_weight, dec_b.sum(2)], -1),  # u (K, L, O, p)
+            "readout_probes": probe_reads.flatten(-2), "centred_bias": centred, "bias0": bias0,
             "probe0": torch.einsum("lokp,loi,likq->lkpq", u_k, w0, v_k).flatten(-2).unsqueeze(1),  # (L, 1, K, pp)
+            "bias_probe0": torch.einsum("lbo,lokp->lbkp", bias0, u_k),                    # (L, 1, K, p)
             "probe_sums": torch.einsum("lkp,lkq->lkpq", u_k.sum(1), v_k.sum(1)).flatten(-2).unsqueeze(1),
             # the code's share of the forward and backward steps, with their biases: (K, L, w, 2w), (K, L, 1, 2w)
             "code_w": torch.cat([fw[:, :, w:], bw[:, :, 2 * w:]], -1),
@@ -173,30 +186,38 @@ class HyPoGen(nn.Module):
         to reuse it (an exported graph holds it as constants); by default it is computed here."""
         s = self.precompute() if precomputed is None else precomputed
         batch, n_layers, k_blocks = cond.shape[0], len(self.layout.layers), self.n_blocks
-        w, r, p, o_max = self.width, self.rank, self.probe_rank, self.out_max
-        pairs = len(self.gram_pairs[0])
+        w, r, p = self.width, self.rank, self.probe_rank
         alpha = (cond @ self.alpha_weight.flatten(1) + self.alpha_bias.flatten()).view(batch, k_blocks, 2, w)
-        h_start, out_grad = F.silu(alpha[:, :, 0]), alpha[:, :, 1]                        # (B, K, w) each
-        bias = s["bias0"].expand(n_layers, batch, o_max)                                  # (L, B, O)
-        probes = s["probe0"]                                     # U_j^T W V_j for every block j: (L, B|1, K, pp)
+        h_start, out_grad = F.silu(alpha[:, :, 0]).transpose(0, 1), alpha[:, :, 1].transpose(0, 1)  # (K, B, w)
+        # every block's first pseudo-forward step from its start and its output gradient's share of the last
+        # backward step, in one product each: (K, B, 2w), (K, B, w)
+        first_terms, grad_terms = h_start @ s["hidden_w"][:, 0], out_grad @ s["grad_w"][:, -1]
+        # the probes U_j^T W V_j and U_j^T b of the blocks still to run: (L, B|1, K - k, pp + p)
+        state = torch.cat([s["probe0"], s["bias_probe0"]], -1)
         ones = torch.ones(n_layers, batch, 1, dtype=cond.dtype)
-        codes, coefs, shifts = [], [], []
+        codes, coefs, shifts, bias_scales = [], [], [], []
+        per_block = 2 * p * r + p
         for k in range(k_blocks):
-            code, coef, shift, bias, probe_update = self._refine(
-                probes[:, :, k], bias, h_start[:, k], out_grad[:, k], s["u"][k], self.encode_weight[k],
-                self.encode_bias[k], s["code_w"][k], s["code_b"][k], s["hidden_w"][k], s["grad_w"][k], self.steps[k],
-                s["readout"], s["probe_sums"], ones, self.bias_count, sizes=(k_blocks, p, r, pairs))
+            code, coef, shift, bias_scale = self._refine(
+                state[:, :, 0], first_terms[k], grad_terms[k], self.encode_weight[k], self.encode_bias[k],
+                s["code_w"][k], s["code_b"][k], s["hidden_w"][k], s["grad_w"][k], self.steps[k], s["readout"],
+                s["factor_sums"], ones, pairs=len(self.gram_pairs[0]), rank=r)
             codes.append(code)
             coefs.append(coef)
             shifts.append(shift)
+            bias_scales.append(bias_scale)
             if k + 1 < k_blocks:
-                probes = probes + probe_update
-        return self._theta(codes, coefs, shifts, bias)
+                state = state[:, :, 1:] + _probe_update(
+                    code, coef, shift, bias_scale, s["readout_probes"][..., (k + 1) * per_block:],
+                    s["probe_sums"][:, :, k + 1:], p, r)
+        code = torch.stack(codes, 2)                                                      # (L, B, K, w + 1)
+        bias_code = (code * torch.stack(bias_scales, -1).unsqueeze(-1)).sum(2)            # (L, B, w + 1)
+        bias = s["bias0"] + bias_code @ s["centred_bias"]                                 # (L, B, O)
+        return self._theta(code, torch.stack(coefs, -1), torch.stack(shifts).sum(0), bias)
 
-    def _theta(self, codes: list[torch.Tensor], coefs: list[torch.Tensor], shifts: list[torch.Tensor],
-               bias: torch.Tensor) -> LowRankTheta:
-        """theta as the K blocks' codes, layer by layer, with each layer's own (unpadded) decoder."""
-        code, coef, shift = torch.stack(codes, 2), torch.stack(coefs, -1), torch.stack(shifts).sum(0)
+    def _theta(self, code: torch.Tensor, coef: torch.Tensor, shift: torch.Tensor, bias: torch.Tensor) -> LowRankTheta:
+        """theta as the K blocks' codes (L, B, K, w + 1), scales (L, B, K), shifts (L, B) and biases (L, B, O),
+        layer by layer, with each layer's own (unpadded) decoder."""
         layers, r = [], self.rank
         for l, (dec, spec) in enumerate(zip(self.decode, self.layout.layers, strict=True)):
             weight = torch.cat([dec.weight, dec.bias.unsqueeze(-1)], -1)                  # (D_l, w + 1)
@@ -210,48 +231,77 @@ class HyPoGen(nn.Module):
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
 
-def _refine(probe, bias, h_start, out_grad, u, encode_w, encode_b, code_w, code_b, hidden_w, grad_w, step,
-            readout, probe_sums, ones, bias_count, *, sizes: tuple[int, int, int, int]):
+class _QuadraticForms(torch.autograd.Function):
+    """Codes c (L, B, n) and symmetric forms M (L, n, Q n) -> c^T M_q c (L, B, Q), with a backward that reuses
+    the forward's product M c: d/dc = 2 sum_q g_q M_q c, so only the forms' own gradient needs a product."""
+
+    @staticmethod
+    def forward(ctx, code: torch.Tensor, forms: torch.Tensor) -> torch.Tensor:
+        applied = (code @ forms).view(*code.shape[:-1], -1, code.shape[-1])               # (L, B, Q, n): M_q c
+        ctx.save_for_backward(code, applied)
+        return torch.linalg.vecdot(applied, code.unsqueeze(-2))
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        code, applied = ctx.saved_tensors
+        grad_code = grad_forms = None
+        if ctx.needs_input_grad[0]:
+            grad_code = 2 * (grad.unsqueeze(-2) @ applied).squeeze(-2)
+        if ctx.needs_input_grad[1]:
+            grad_forms = code.transpose(-1, -2) @ (grad.unsqueeze(-1) * code.unsqueeze(-2)).flatten(-2)
+        return grad_code, grad_forms
+
+
+def _quadratic_forms(code: torch.Tensor, forms: torch.Tensor) -> torch.Tensor:
+    """c^T M_q c (L, B, Q) for codes (L, B, n) and symmetric forms (L, n, Q n); the hand-written backward while
+    training, the same plain ops otherwise (an exported graph traces them)."""
+    if torch.is_grad_enabled() and (code.requires_grad or forms.requires_grad):
+        return _QuadraticForms.apply(code, forms)
+    return torch.linalg.vecdot((code @ forms).view(*code.shape[:-1], -1, code.shape[-1]), code.unsqueeze(-2))
+
+
+def _refine(probe, first_terms, grad_terms, encode_w, encode_b, code_w, code_b, hidden_w, grad_w, step, readout,
+            factor_sums, ones, *, pairs: int, rank: int):
     """One refinement block for all L layers at once (shapes in :meth:`HyPoGen.forward`).
 
-    probe (L, B|1, pp) U^T W V of the current weights and bias (L, B, O) -> the update code (L, B, w + 1), its
-    scale coef and shift coef * mean (L, B), the new bias, and what the update adds to every block's probes
-    (L, B, K, pp).
+    probe (L, B|1, pp + p): U^T W V and U^T b of the current weights and bias -> the update code c (L, B, w + 1),
+    the scale coef of the update A B^T, its shift coef * mean, and the bias update's scale (L, B each).
     """
-    k_blocks, p, r, pairs = sizes
-    n_layers, batch, o_max = bias.shape
-    w = h_start.shape[-1]
-    probe = torch.cat([probe.expand(n_layers, batch, p * p), bias @ u], -1)
-    e = F.silu(probe @ encode_w + encode_b.unsqueeze(1))                                   # (L, B, w)
-    code_terms = e @ code_w + code_b                        # (L, B, 2w): e_l's share of [forward, backward] step
+    n_layers, batch = ones.shape[:2]
+    w, r = first_terms.shape[-1] // 2, rank
+    e = F.silu(probe @ encode_w + encode_b.unsqueeze(1))                                   # (L, B|1, w)
+    code_terms = e @ code_w + code_b                      # (L, B|1, 2w): e_l's share of [forward, backward] step
     # pseudo-forward: h_(l+1) = SiLU(F [h_l, e_l]); each h_l's share of its backward step is kept for the way back
     # (the last layer's forward step feeds nothing and is not computed)
-    hidden, back = h_start, []
-    for l in range(n_layers - 1):
-        terms = hidden @ hidden_w[l] + code_terms[l]                                       # (B, 2w)
-        hidden = F.silu(terms[:, :w])
+    terms, back = first_terms + code_terms[0], []
+    for l in range(1, n_layers):
         back.append(terms[:, w:])
-    back.append(hidden @ hidden_w[-1, :, w:] + code_terms[-1, :, w:])
-    grads, grad = [None] * n_layers, out_grad
-    for l in reversed(range(n_layers)):
-        grad = grads[l] = F.silu(grad @ grad_w[l] + back[l])
+        terms = F.silu(terms[:, :w]) @ hidden_w[l] + code_terms[l]                        # (B, 2w)
+    back.append(terms[:, w:])
+    grads = [F.silu(grad_terms + back[-1])]
+    for l in reversed(range(n_layers - 1)):
+        grads.insert(0, F.silu(grads[0] @ grad_w[l] + back[l]))
     code = torch.cat([torch.stack(grads), ones], -1)                                       # (L, B, w + 1)
-    d_bias, sum_a, sum_b, quad, ua, vb = (code @ readout).split(
-        [o_max, r, r, 2 * pairs * (w + 1), k_blocks * p * r, k_blocks * p * r], -1)
-    # step * LayerNorm(A B^T) over each layer's out*in entries: the mean from the factor sums, the mean square
-    # |A B^T|^2 / n = sum_ij (A^T A)_ij (B^T B)_ij / n from the Gram matrices
-    grams = (quad.view(n_layers, batch, 2 * pairs, w + 1) * code.unsqueeze(-2)).sum(-1)   # (L, B, 2 pairs)
-    mean = (sum_a * sum_b).sum(-1)                                                         # (L, B)
-    var = ((grams[..., :pairs] * grams[..., pairs:]).sum(-1) - mean * mean).clamp_min(0.0)
+    # the code's quadratic forms (Gram pairs of A and B, the bias update's mean square) and the factor sums
+    forms = _quadratic_forms(code, readout)                                                # (L, B, Q)
+    sum_a, sum_b = (code @ factor_sums).split(r, -1)
+    # step * LayerNorm(A B^T) over each layer's out*in entries: the mean square |A B^T|^2 / n is
+    # sum_ij (A^T A)_ij (B^T B)_ij / n
+    mean = (sum_a * sum_b).sum(-1)
+    var = ((forms[..., :pairs] * forms[..., pairs:-1]).sum(-1) - mean * mean).clamp_min(0.0)
     coef = step / torch.sqrt(var + EPS)
-    spread = torch.sqrt(d_bias.square().sum(-1, keepdim=True) / bias_count + EPS)
-    bias = bias + d_bias * (step / spread)
-    shift = coef * mean
-    # (U_j^T A)(B^T V_j) for every block j, as broadcasts (a batched matmul of 4 x 4 matrices is slower)
-    pq = (ua.view(n_layers, batch, k_blocks, p, 1, r) * vb.view(n_layers, batch, k_blocks, 1, p, r)).sum(-1)
-    probe_update = (coef.view(n_layers, batch, 1, 1) * pq.view(n_layers, batch, k_blocks, p * p)
-                    - shift.view(n_layers, batch, 1, 1) * probe_sums)
-    return code, coef, shift, bias, probe_update
+    return code, coef, coef * mean, step / torch.sqrt(forms[..., -1] + EPS)
+
+
+def _probe_update(code, coef, shift, bias_scale, readout, probe_sums, p: int, r: int) -> torch.Tensor:
+    """What block k's update adds to the probes of the J later blocks: code (L, B, w + 1), its scales (L, B),
+    ``readout`` (L, w + 1, J (2pr + p)), ``probe_sums`` (L, 1, J, pp) -> (L, B, J, pp + p)."""
+    n_layers, batch = code.shape[:2]
+    ua, vb, bias_probe = (code @ readout).view(n_layers, batch, -1, 2 * p * r + p).split([p * r, p * r, p], -1)
+    # (U_j^T A)(B^T V_j), as broadcasts (a batched matmul of 4 x 4 matrices is slower)
+    pq = (ua.unflatten(-1, (p, 1, r)) * vb.unflatten(-1, (1, p, r))).sum(-1).flatten(-2)  # (L, B, J, pp)
+    return torch.cat([coef.view(n_layers, batch, 1, 1) * pq - shift.view(n_layers, batch, 1, 1) * probe_sums,
+                      bias_scale.view(n_layers, batch, 1, 1) * bias_probe], -1)
 
 
 _OLD_BLOCK_KEY = re.compile(r"blocks\.(\d+)\.(.+)")
