@@ -23,7 +23,7 @@ import numpy as np
 from hypergoal.config import load_tasks_config
 from hypergoal.errors import ConfigError
 from hypergoal.sim_bridge import constants as C
-from hypergoal.sim_bridge.expert import GoHome, pick, place_in_hand
+from hypergoal.sim_bridge.expert import GoHome, Grip, Move, nearest_equivalent_yaw, pick, place_in_hand
 from hypergoal.sim_bridge.tasks import drawer as drawer_task
 from hypergoal.sim_bridge.tasks import objects, pick_place, stack, sweep
 from hypergoal.sim_bridge.tasks.tabletop_push import Obstacle, PusherGeometry, SweepRoute, sweep_strokes
@@ -57,6 +57,9 @@ CABINET_JITTER_SCALE = 0.5
 DRAWER_CLEARANCE_M = 0.015
 #: free space [m] between a zone's far edge and the drawer handles, so a cube pushed into it stays off them
 HANDLE_CLEARANCE_M = 0.04
+#: each drawer handle stays this close to the robot base [m] (in the table plane): a d2 cabinet moved out and
+#: turned can put a handle 0.80 m out, where the drawer expert's pull fails
+MAX_HANDLE_REACH_M = 0.78
 #: every object centre stays within this |y| [m], inside the front camera's view
 MAX_ABS_Y_M = 0.34
 
@@ -77,6 +80,9 @@ PUSH_HOVER_Z_M = 0.08
 PUSH = PusherGeometry(hover_z_m=PUSH_HOVER_Z_M, push_z_m=PUSH_Z_M,
                       standoff_m=C.CUBE_HALF_M + sweep.PUSHER_HALF_M, approach_gap_m=sweep.APPROACH_GAP_M,
                       retreat_m=sweep.RETREAT_M, speed_m_s=sweep.PUSH_SPEED_M_S)
+
+#: the drawer expert holds the hand this long above the handle before coming down [s] (:func:`drawer_plan`)
+DRAWER_SETTLE_S = 0.4
 
 #: success: a cube left alone (not the goal's) stays this close to where it started [m]
 UNDISTURBED_M = 0.03
@@ -108,7 +114,8 @@ def _cabinet_frame(pose: tuple[float, float, float], point: np.ndarray) -> np.nd
 
 
 def layout_ok(poses: dict[str, tuple[float, float, float]]) -> bool:
-    """Whether the cubes and plates are clear of the drawers' sweep and the zones short of the handles."""
+    """Whether the cubes and plates are clear of the drawers' sweep, the zones short of the handles and the handles
+    within ``MAX_HANDLE_REACH_M`` of the robot base."""
     cab = poses["cabinet"]
     front_x = -drawer_task.DEPTH_M / 2
     handle_x = front_x - drawer_task.HANDLE_STANDOFF_M
@@ -123,6 +130,12 @@ def layout_ok(poses: dict[str, tuple[float, float, float]]) -> bool:
     for name in ZONES:
         lx, ly = _cabinet_frame(cab, np.array(poses[name][:2]))
         if lx > handle_x - sweep.ZONE_HALF_M - HANDLE_CLEARANCE_M:
+            return False
+    x, y, yaw = cab
+    for side in (-1, 1):  # each handle's centre within the arm's reach
+        hx = x + math.cos(yaw) * handle_x - math.sin(yaw) * side * half_w / 2
+        hy = y + math.sin(yaw) * handle_x + math.cos(yaw) * side * half_w / 2
+        if math.hypot(hx, hy) > MAX_HANDLE_REACH_M:
             return False
     return all(abs(p[1]) <= MAX_ABS_Y_M for p in poses.values())
 
@@ -230,7 +243,7 @@ class Tabletop(Task):
         goal = GOALS[scene.target]
         kind = goal["kind"]
         if kind == "drawer":
-            return self._drawer.plan(model, data, self._drawer_scene(scene, goal["drawer"]))
+            return drawer_plan(data, goal["drawer"], scene.poses["cabinet"][2])
         if kind == "pick_place":
             px, py, _ = scene.poses[goal["plate"]]
             place_z = 2 * pick_place.PLATE_HALF_HEIGHT_M + C.CUBE_HALF_M + pick_place.RELEASE_ABOVE_PLATE_M
@@ -270,6 +283,32 @@ class Tabletop(Task):
                           forward=np.array([1.0, 0.0]),
                           handle_gap_m=lambda point: float(handle_x - _cabinet_frame(cabinet, point)[0]),
                           obstacles=obstacles)
+
+
+def drawer_plan(data: mujoco.MjData, drawer: str, cabinet_yaw_rad: float) -> list:
+    """The drawer task's expert (come down in front of the handle with the fingers part open, slide onto it, close,
+    pull ``drawer.PULL_M``, let go, back off) with a hold of ``DRAWER_SETTLE_S`` above the handle before the way
+    down: the tabletop's cabinet stands 20 cm further out than the drawer task's, where DART noise on the approach
+    leaves the hand centimetres behind its target when the noise stops; without the hold the fingers then close in
+    front of the handle."""
+    handle = data.site(f"{drawer}_handle").xpos.copy()
+    pull_dir = -np.array([math.cos(cabinet_yaw_rad), math.sin(cabinet_yaw_rad), 0.0])
+    yaw = nearest_equivalent_yaw(cabinet_yaw_rad + math.pi / 2, math.pi)
+    pulled = handle + pull_dir * drawer_task.PULL_M
+    up = np.array([0.0, 0.0, drawer_task.HOVER_ABOVE_M])
+    front = handle + pull_dir * drawer_task.APPROACH_FRONT_M
+    backed = pulled + pull_dir * drawer_task.BACK_OFF_M
+    return [
+        Move((tuple(front + up),), yaw, gripper=drawer_task.APPROACH_OPENING),
+        Grip(drawer_task.APPROACH_OPENING, dwell_s=DRAWER_SETTLE_S),
+        Move((tuple(front + [0, 0, drawer_task.APPROACH_LOW_M]), tuple(handle)), yaw,
+             gripper=drawer_task.APPROACH_OPENING),
+        Grip(0.0),
+        Move((tuple(pulled),), yaw, gripper=0.0, speed_m_s=drawer_task.PULL_SPEED_M_S),
+        Grip(1.0),
+        Move((tuple(backed), tuple(backed + up)), yaw, gripper=1.0),
+        GoHome(),
+    ]
 
 
 def goal_summary(goal: dict[str, Any]) -> str:

@@ -41,10 +41,6 @@ MIN_STROKE_M = 0.005
 DEPTH_TOLERANCE_M = 0.02
 #: steps [m] in which the forward detour is lengthened until the way across is clear
 DETOUR_STEP_M = 0.01
-#: a stroke goes straight at its target, the pusher's face across that direction, when the nearest face normal is
-#: within this angle of it [rad]: the flat pusher, wider than the cube, turns the cube flush as it pushes, so the
-#: cube does not drift sideways as a push along a turned face normal makes it; else along the nearest face normal
-SQUARE_UP_MAX_RAD = math.radians(45.0)
 #: the route to the zone keeps this much more than the obstacles' radii [m]: room for the cube's drift on the way
 ROUTE_MARGIN_M = 0.02
 #: see :func:`_clear` [m]
@@ -124,17 +120,18 @@ def inside_zone(route: SweepRoute, cube_xy: np.ndarray) -> bool:
 
 def leg_target(route: SweepRoute, cube_xy: np.ndarray, blockers: list[Obstacle]) -> np.ndarray:
     """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else
-    straight forward to the aim point's depth (along ``route.forward``), or deeper, as far as the zone allows, until
-    the way across from there is clear: then across, so the crossing runs along a face the forward push squared
-    up; the aim point when no depth clears the way."""
+    straight forward to the zone centre's depth (along ``route.forward``), or deeper, as far as the zone allows,
+    until the way across from there is clear: then across, so the crossing runs along a face the forward push
+    squared up, with the zone's depth on either side for the cube's drift; the aim point when no depth clears the
+    way."""
     aim = route.zone_xy - route.forward * AIM_SHORT_M
     if _clear(cube_xy, aim, blockers, cube_xy, margin_m=ROUTE_MARGIN_M):
         return aim
-    forward_m = max(0.0, float((aim - cube_xy) @ route.forward))  # to the aim point's depth
+    forward_m = max(0.0, float((route.zone_xy - cube_xy) @ route.forward))  # to the zone centre's depth
     deepest_m = float((route.zone_xy - cube_xy) @ route.forward) + route.zone_half_m - INSIDE_MARGIN_M
     for step in range(int(max(deepest_m - forward_m, 0.0) / DETOUR_STEP_M) + 1):
         via = cube_xy + route.forward * (forward_m + step * DETOUR_STEP_M)
-        across = aim + route.forward * float((via - aim) @ route.forward)  # the zone at via's depth
+        across = route.zone_xy + route.forward * float((via - route.zone_xy) @ route.forward)  # the zone at via's depth
         if (_clear(cube_xy, via, blockers, cube_xy, margin_m=ROUTE_MARGIN_M)
                 and _clear(via, across, blockers, margin_m=ROUTE_MARGIN_M)):
             return via if float((via - cube_xy) @ route.forward) > DEPTH_TOLERANCE_M else across
@@ -142,18 +139,14 @@ def leg_target(route: SweepRoute, cube_xy: np.ndarray, blockers: list[Obstacle])
 
 
 def stroke_directions(cube_yaw_rad: float, to_go: np.ndarray) -> list[np.ndarray]:
-    """Unit (2,) directions a stroke may push in: the cube's four face normals, with the one nearest ``to_go``
-    (2,) [m] replaced by ``to_go``'s own direction when it is within ``SQUARE_UP_MAX_RAD``."""
+    """Unit (2,) directions a stroke may push in, best first: straight at the target, ``to_go`` (2,) [m] away,
+    then the cube's four face normals. Straight at the target, the flat pusher (wider than the cube) turns the
+    cube flush with it as it pushes, so the cube does not drift sideways as it does pushed along a turned face
+    normal; the face normals are for when that way is blocked."""
     normals = [np.array([math.cos(cube_yaw_rad + k * math.pi / 2), math.sin(cube_yaw_rad + k * math.pi / 2)])
                for k in range(4)]
     distance = float(np.linalg.norm(to_go))
-    if distance < 1e-9:
-        return normals
-    direction = to_go / distance
-    nearest = max(range(4), key=lambda k: float(normals[k] @ direction))
-    if float(normals[nearest] @ direction) >= math.cos(SQUARE_UP_MAX_RAD):
-        normals[nearest] = direction
-    return normals
+    return normals if distance < 1e-9 else [to_go / distance, *normals]
 
 
 def sweep_strokes(route: SweepRoute, geometry: PusherGeometry) -> list:
