@@ -1,12 +1,15 @@
 """Training throughput per variant on this machine: samples/s of each stage's optimiser step (median, p99).
 
-    python bench/bench_train.py [--steps 30] [--batch 256] [--threads 2] [--compile]
+    python bench/bench_train.py [--steps 30] [--batch 256] [--threads 2] [--compile] [--compile-whole] [--no-pretrain]
     python bench/bench_train.py --augmentation [--steps 15] [--batch 256] [--threads 2]
 
 Stage (a) encodes images (64x64, three per sample), stage (b) runs on cached latents. Default model sizes from
 config/train/default.yaml. The GCBC baseline in the same run is the reference for the ratios (budget: the
 hypernetwork variants' policy-stage step at most 4x GCBC's). ``--compile`` also times the HyPoGen variants with their
-refinement block compiled (``optim.compile_hypernet``); the compile itself is reported, not timed in the step.
+refinement block compiled (``optim.compile_hypernet``); ``--compile-whole`` times the full variant with the whole
+hypernetwork forward compiled, its backward with it (minutes to compile on 2 cores, once per batch size and grad
+mode, so the trainer does not use it). Compiles are reported, not timed in the step. The load average is printed
+before and after: on a shared machine, compare the ratios within one run.
 ``--augmentation`` times instead the pretraining step (full variant) with the camera augmentation of each recipe of
 :data:`AUGMENTATION_RECIPES` against none in the same run, and the JPEG round trip (OpenCV, quality 60) of the
 frames one such step encodes, the cost a JPEG augmentation would add.
@@ -15,6 +18,7 @@ frames one such step encodes, the cost a JPEG augmentation would add.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -130,6 +134,8 @@ def main() -> None:
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--compile", action="store_true", help="also time full and goal with the block compiled")
+    p.add_argument("--compile-whole", action="store_true", help="also time full with the whole hypernetwork compiled")
+    p.add_argument("--no-pretrain", action="store_true", help="skip the encoder-pretraining row")
     p.add_argument("--augmentation", action="store_true",
                    help="time the pretraining step with each recipe's camera augmentation against none instead")
     args = p.parse_args()
@@ -138,16 +144,21 @@ def main() -> None:
         return bench_augmentation(args)
     cfg = load_train_config()
     rows = {}
-    runs = [("policy", v, False) for v in VARIANTS] + [("pretrain", "full", False)]
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores", flush=True)
+    runs = [("policy", v, "") for v in VARIANTS] + ([] if args.no_pretrain else [("pretrain", "full", "")])
     if args.compile:
-        runs += [("policy", v, True) for v in ("full", "goal")]
+        runs += [("policy", v, "compile") for v in ("full", "goal")]
+    if args.compile_whole:
+        runs.append(("policy", "full", "compile-whole"))
     for stage, variant, compiled in runs:
         model_cfg = ModelConfig.from_dict({**cfg.model.to_dict(), "variant": variant})
         policy = GoalPolicy(model_cfg, proprio_dim=PROPRIO, action_dim=ACTION, chunk=cfg.data.chunk,
                             privileged_dim=PRIVILEGED)
-        name = variant + "+compile" if compiled else variant
-        if compiled:
+        name = f"{variant}+{compiled}" if compiled else variant
+        if compiled == "compile":
             policy.hyper.compile_blocks()
+        elif compiled == "compile-whole":
+            policy.hyper.forward = torch.compile(policy.hyper.forward, dynamic=False)
         objective = Objective(policy, cfg.losses, (torch.zeros(PRIVILEGED), torch.ones(PRIVILEGED)),
                               cfg.augment_pad_px)
         data = batch(stage, args.batch, cfg)
@@ -158,13 +169,14 @@ def main() -> None:
         rows[(stage, name)] = t
         if compiled:
             print(f"(compile and warm-up of {name}: {time.perf_counter() - started - t.sum():.0f} s)")
-        print(f"{stage:8s} {name:15s} params {count_parameters(policy) / 1e6:5.2f} M  step median "
+        print(f"{stage:8s} {name:22s} params {count_parameters(policy) / 1e6:5.2f} M  step median "
               f"{np.median(t) * 1e3:7.1f} ms  p99 {np.percentile(t, 99) * 1e3:7.1f} ms  "
               f"{args.batch / np.median(t):8.0f} samples/s", flush=True)
     ref = np.median(rows[("policy", "gcbc")])
     for stage, name in rows:
         if stage == "policy":
             print(f"policy stage, {name} vs gcbc: {np.median(rows[(stage, name)]) / ref:.2f}x the step time")
+    print(f"load average {os.getloadavg()[0]:.2f} (1 min) at the end")
 
 
 if __name__ == "__main__":

@@ -10,8 +10,10 @@ How it is computed, for speed on a CPU (training at batch 256 and the exported g
 parameters of all blocks and layers are stored stacked, so a block is a few batched ops over the L layers instead
 of L times as many small ones; and since A and B are linear in the code, what a block needs of an update -- the
 mean and spread of A B^T, the later blocks' probes of it -- comes from the code through matrices precomputed once
-per forward, so no factor is built inside the loop (:class:`.lowrank.CodedLayer` keeps theta as the codes).
-``tests/hypogen_reference.py`` is the plain layer-by-layer computation this must equal.
+per forward, so no factor is built inside the loop (:class:`.lowrank.CodedLayer` keeps theta as the codes). The
+spread is a set of quadratic forms c^T M c of the code, whose backward reuses the forward's product M c
+(:class:`_QuadraticForms`); the bias is kept as the blocks' codes, and a block reads out only the probes of the
+blocks after it. ``tests/hypogen_reference.py`` is the plain layer-by-layer computation this must equal.
 The baseline HyperZero (direct per-layer heads) lives here too.
 """
 
@@ -239,7 +241,7 @@ class _QuadraticForms(torch.autograd.Function):
     def forward(ctx, code: torch.Tensor, forms: torch.Tensor) -> torch.Tensor:
         applied = (code @ forms).view(*code.shape[:-1], -1, code.shape[-1])               # (L, B, Q, n): M_q c
         ctx.save_for_backward(code, applied)
-        return torch.linalg.vecdot(applied, code.unsqueeze(-2))
+        return (applied * code.unsqueeze(-2)).sum(-1)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
@@ -255,9 +257,9 @@ class _QuadraticForms(torch.autograd.Function):
 def _quadratic_forms(code: torch.Tensor, forms: torch.Tensor) -> torch.Tensor:
     """c^T M_q c (L, B, Q) for codes (L, B, n) and symmetric forms (L, n, Q n); the hand-written backward while
     training, the same plain ops otherwise (an exported graph traces them)."""
-    if torch.is_grad_enabled() and (code.requires_grad or forms.requires_grad):
+    if torch.is_grad_enabled() and (code.requires_grad or forms.requires_grad) and not torch.jit.is_tracing():
         return _QuadraticForms.apply(code, forms)
-    return torch.linalg.vecdot((code @ forms).view(*code.shape[:-1], -1, code.shape[-1]), code.unsqueeze(-2))
+    return ((code @ forms).view(*code.shape[:-1], -1, code.shape[-1]) * code.unsqueeze(-2)).sum(-1)
 
 
 def _refine(probe, first_terms, grad_terms, encode_w, encode_b, code_w, code_b, hidden_w, grad_w, step, readout,
