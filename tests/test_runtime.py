@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 import pytest
 
+from hypergoal.drivers.arm import SentCommand
 from hypergoal.export.bundle import export_bundle
 from hypergoal.manifest import BundleError, read_manifest
 from tests.bundle_edit import edit_manifest, force_epsilon
@@ -140,7 +141,8 @@ def test_safety_filter_clips_the_gripper_and_holds_on_non_finite_output():
 
 class _ConnectionLost(InProcessSimArm):
     """The in-process sim whose state and frames stop arriving after ``alive_sends`` commands — what the runtime
-    sees when a transport dies (the cross-process version, a killed bridge, is in the drivers' HIL tests)."""
+    sees when a transport dies (the cross-process version, a killed bridge, is in the drivers' HIL tests); the
+    commands after that are not written, as a driver reports them (``SentCommand.written`` False)."""
 
     def __init__(self, alive_sends, **kw):
         super().__init__("reach", "d0", 0, **kw)
@@ -150,7 +152,7 @@ class _ConnectionLost(InProcessSimArm):
         self.sent.append((np.array(joint_targets_rad), gripper))
         if len(self.sent) <= self.alive_sends:
             return super().send(joint_targets_rad, gripper)
-        return None
+        return SentCommand(np.array(joint_targets_rad), gripper, len(self.sent), written=False)
 
 
 def test_stale_observation_holds_then_stops_with_exit_4(tiny):
@@ -172,6 +174,7 @@ def test_stale_observation_holds_then_stops_with_exit_4(tiny):
     assert all(is_hold[first:]) and len(is_hold) - first >= 10  # 0.3 s of holds at 50 Hz, minus scheduling slack
     assert first <= 7  # 0.1 s at 50 Hz = 5 ticks until stale, plus slack
     assert result.safety_counts["stale_observation"] == len(is_hold) - first
+    assert result.commands_sent == 5  # the commands of the dead link are not counted as sent
 
 
 def test_loop_paces_a_realtime_arm_to_the_rate_and_drives_a_lockstep_one_freely(tiny):
