@@ -73,6 +73,8 @@ class Rollout:
     final_keypoint_from_goal_m: float | None = None
     #: with ``evaluate(trace_success=True)``: the simulator's success signal after each tick's command, (steps,) bool
     success_trace: np.ndarray | None = None
+    #: the kind of goal the scene drew for a task with a mixture of goals (tabletop: pick_place, ...), else None
+    goal_kind: str | None = None
 
 
 def perturbed_goal(goal_image: np.ndarray, perturbation: CameraPerturbation, seed: int) -> np.ndarray:
@@ -210,7 +212,8 @@ class _Rollouts:
                 sink.close(None if result is None else result.summary())
         return Rollout(seed, bool(result.env_success), result.auto_success, result.steps, result.final_distance,
                        result.distances, result.compute_ms, *offsets,
-                       np.array(arm.success_trace, bool) if self.trace_success else None)
+                       np.array(arm.success_trace, bool) if self.trace_success else None,
+                       (self.goal_sim.scene.goal or {}).get("kind"))
 
     def close(self) -> None:
         self.goal_sim.close()
@@ -269,14 +272,32 @@ def detection_rates(env_success, auto_success) -> dict:
 
 def summarise(rollouts: list[Rollout]) -> dict:
     """Aggregate rates, the success rate's Wilson 95 % interval; detection accuracy/recall compare the runtime's
-    verdict with the simulator's."""
+    verdict with the simulator's. For a task with a mixture of goals, ``per_goal_kind`` holds the same rates per
+    goal kind (:func:`per_goal_kind`)."""
     steps_ms = np.concatenate([r.step_ms for r in rollouts]) if rollouts else np.zeros(0)
-    return {"episodes": len(rollouts),
-            **detection_rates([r.env_success for r in rollouts], [r.auto_success for r in rollouts]),
-            "success_ci95": list(wilson_interval(sum(r.env_success for r in rollouts), len(rollouts))),
-            "steps_median": float(np.median([r.steps for r in rollouts])),
-            "step_ms_median": float(np.median(steps_ms)) if steps_ms.size else None,
-            "step_ms_p99": float(np.percentile(steps_ms, 99)) if steps_ms.size else None}
+    summary = {"episodes": len(rollouts),
+               **detection_rates([r.env_success for r in rollouts], [r.auto_success for r in rollouts]),
+               "success_ci95": list(wilson_interval(sum(r.env_success for r in rollouts), len(rollouts))),
+               "steps_median": float(np.median([r.steps for r in rollouts])),
+               "step_ms_median": float(np.median(steps_ms)) if steps_ms.size else None,
+               "step_ms_p99": float(np.percentile(steps_ms, 99)) if steps_ms.size else None}
+    kinds = per_goal_kind(rollouts)
+    return summary if kinds is None else {**summary, "per_goal_kind": kinds}
+
+
+def per_goal_kind(rollouts: list[Rollout]) -> dict[str, dict] | None:
+    """Goal kind (sorted) -> episodes, the rates of :func:`detection_rates` and the success rate's Wilson 95 %
+    interval over that kind's rollouts; None when no rollout has a goal kind (a task without a mixture)."""
+    kinds = sorted({r.goal_kind for r in rollouts if r.goal_kind is not None})
+    if not kinds:
+        return None
+    out = {}
+    for kind in kinds:
+        of_kind = [r for r in rollouts if r.goal_kind == kind]
+        out[kind] = {"episodes": len(of_kind),
+                     **detection_rates([r.env_success for r in of_kind], [r.auto_success for r in of_kind]),
+                     "success_ci95": list(wilson_interval(sum(r.env_success for r in of_kind), len(of_kind)))}
+    return out
 
 
 def _write_bars(summary: dict, path: Path, title: str) -> None:
@@ -340,7 +361,8 @@ def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     per = [{"seed": r.seed, "env_success": r.env_success, "auto_success": r.auto_success, "steps": r.steps,
             "final_distance": r.final_distance, "final_tcp_from_goal_m": r.final_tcp_from_goal_m,
-            "final_keypoint_from_goal_m": r.final_keypoint_from_goal_m} for r in rollouts]
+            "final_keypoint_from_goal_m": r.final_keypoint_from_goal_m,
+            **({} if r.goal_kind is None else {"goal_kind": r.goal_kind})} for r in rollouts]
     report = {**header, **summary, "rollouts": per}
     tmp = out.with_name(out.name + ".partial")
     tmp.write_text(json.dumps(report, indent=2))
@@ -355,6 +377,14 @@ def write_report(out: Path, run: EvalRun, *, extras: bool = True) -> None:
           f"{fmt(summary['success_rate'])} ({low:.2f}-{high:.2f}) | {fmt(summary['auto_success_rate'])} | "
           f"{fmt(summary['detection_accuracy'])} | {fmt(summary['detection_recall'])} | "
           f"{fmt(summary['step_ms_median'])} / {fmt(summary['step_ms_p99'])} |"]
+    if "per_goal_kind" in summary:
+        md += ["", "| goal kind | episodes | success (95 % CI) | auto success | detection acc. | detection recall |",
+               "| --- | --- | --- | --- | --- | --- |"]
+        for kind, rates in summary["per_goal_kind"].items():
+            low, high = rates["success_ci95"]
+            md.append(f"| {kind} | {rates['episodes']} | {fmt(rates['success_rate'])} ({low:.2f}-{high:.2f}) | "
+                      f"{fmt(rates['auto_success_rate'])} | {fmt(rates['detection_accuracy'])} | "
+                      f"{fmt(rates['detection_recall'])} |")
     if header.get("perturb", "none") != "none" or header.get("perturb_goal", "none") != "none":
         md.append(f"\nCamera: --perturb {header.get('perturb', 'none')}, goal image: --perturb-goal "
                   f"{header.get('perturb_goal', 'none')} (values in {out.name}).")
@@ -422,6 +452,9 @@ def _main(argv: list[str] | None) -> int:
              f"success {summary['auto_success_rate']:.2f}, detection accuracy {summary['detection_accuracy']:.2f}, "
              f"recall {summary['detection_recall'] if summary['detection_recall'] is None else round(summary['detection_recall'], 2)}"
              f" over {len(run.rollouts)} rollouts{_perturbed(header)} ({header['seconds']:.0f} s) -> {args.out}"]
+    lines += [f"  {kind}: success {rates['success_rate']:.2f}, detection accuracy "
+              f"{rates['detection_accuracy']:.2f} over {rates['episodes']} rollouts"
+              for kind, rates in summary.get("per_goal_kind", {}).items()]
     print_summary(lines, {**header, **summary}, args.json)
     return 0
 
