@@ -32,6 +32,7 @@ import numpy as np
 
 from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
                                  positive_int, print_summary, run_cli)
+from hypergoal.digests import DIGESTS_NAME, sha256_file
 from hypergoal.errors import UsageError
 from hypergoal.manifest import VARIANT_GRAPHS
 from hypergoal.parallel import CLUSTER_EXTRA, import_ray, ordered_map
@@ -341,13 +342,15 @@ def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, ep
     None: the manifest's goal check) and summarise. The header records both, each with its level and values."""
     policy = Policy.from_bundle(bundle, threads=threads)
     check_variant(variant, policy.variant, bundle)
+    fingerprint = sha256_file(Path(bundle) / DIGESTS_NAME)  # which bundle: the sha256 of its SHA256SUMS
     goal = goal if goal is not None else GoalCheck.of(policy.manifest)
     start = time.monotonic()
     rollouts = evaluate(policy, task, difficulty, list(range(first_seed, first_seed + episodes)),
                         max_steps=max_steps, camera_perturbation=perturb.camera,
                         goal_perturbation=perturb_goal.camera, progress=progress,
                         goal=goal, workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
-    header = {"bundle": str(bundle), "variant": policy.variant, "task": task, "difficulty": difficulty,
+    header = {"bundle": str(bundle), "bundle_sha256": fingerprint, "variant": policy.variant, "task": task,
+              "difficulty": difficulty,
               "first_seed": first_seed, "perturb": perturb.name, "perturb_goal": perturb_goal.name,
               "epsilon": goal.epsilon, "seconds": round(time.monotonic() - start, 1),
               **perturb.header(), **perturb_goal.header("goal_")}

@@ -29,7 +29,7 @@ import json
 import re
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from hypergoal.cli_util import (EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, make_parser, parse_args,
@@ -291,7 +291,6 @@ def _main(argv: list[str] | None) -> int:
                                variant=cell.model.variant, max_steps=args.max_steps, perturb=cell.perturb,
                                perturb_goal=cell.perturb_goal,
                                progress=not args.no_progress, workers=args.workers, ray_address=args.ray)
-                run = replace(run, header={**run.header, "bundle_sha256": bundle_sha256(cell.bundle)})
                 write_report(cell.report, run, extras=False)
                 rows.append(_row(cell, {**run.header, **run.summary}))
     except KeyboardInterrupt:

@@ -78,8 +78,8 @@ def test_each_cell_is_the_report_hypergoal_eval_writes(models, env, first_grid, 
             assert proc.returncode == 0, proc.stderr
             in_grid = report(out / f"{task}_{name}_d0.json")
             shipped = models / ("models/goal_shipped" if name == "g" else "gcbc")
-            assert in_grid.pop("bundle_sha256") == sha256_file(shipped / "SHA256SUMS")  # which bundle it was
-            assert in_grid == report(single)
+            assert in_grid["bundle_sha256"] == sha256_file(shipped / "SHA256SUMS")  # which bundle it was
+            assert in_grid == report(single)  # hypergoal-eval records it too
             assert [r["seed"] for r in in_grid["rollouts"]] == [10000, 10001] and in_grid["perturb"] == "none"
     assert report(out / "reach_g_d0.json")["variant"] == "goal"
     assert report(out / "reach_gc_d0.json")["variant"] == "gcbc"
@@ -163,7 +163,7 @@ def test_perturbed_reports_go_under_camera(models, env, tmp_path):
                           text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     in_grid = report(out / "camera" / "reach_gc_d0.json")
-    assert in_grid.pop("bundle_sha256") == sha256_file(models / "gcbc" / "SHA256SUMS")
+    assert in_grid["bundle_sha256"] == sha256_file(models / "gcbc" / "SHA256SUMS")
     assert in_grid == report(single) and in_grid["perturb"] == "camera"
 
 
