@@ -180,8 +180,9 @@ class Tabletop(Task):
         """The scene's goal: kind and arguments (a copy of ``GOALS[scene.target]``)."""
         return dict(GOALS[scene.target])
 
-    def _drawer_scene(self, scene: Scene, drawer: str = DRAWERS[0]) -> Scene:
-        return Scene(task="drawer", difficulty=scene.difficulty, seed=scene.seed, target=DRAWERS.index(drawer),
+    def _drawer_scene(self, scene: Scene) -> Scene:
+        """The drawer task's scene for the cabinet (its pose; both drawers shut at reset)."""
+        return Scene(task="drawer", difficulty=scene.difficulty, seed=scene.seed, target=0,
                      poses={"cabinet": scene.poses["cabinet"]})
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> None:

@@ -1,22 +1,24 @@
-"""The tabletop's sweep expert: face-on pushes that bring a cube into its zone from the robot's side.
+"""The tabletop's sweep expert: pushes with the closed fingers that bring a cube into its zone from the robot's side.
 
-The pushes are sweep's (the closed fingers' broad side flat on a cube face, each stroke along a face normal and
-planned from where the cube is then), with three rules for a scene that also holds another cube, two plates and
-the cabinet's handles just beyond the zones:
+As in sweep, the closed fingers push with their broad side and each stroke is planned from where the cube is then;
+the tabletop also holds another cube, two plates and the cabinet's handles just beyond the zones, hence its rules:
 
-- the cube aims at a point ``AIM_SHORT_M`` short of the zone's centre (toward the robot), and stops once it is
+- a stroke pushes straight at its target, the fingers' flat side across that direction (which turns the cube
+  flush with them), and moves the cube at most ``MAX_STROKE_M``; a face normal when that way is blocked;
+- the cube aims ``AIM_SHORT_M`` short of the zone's centre (toward the robot) and stops once it is
   ``INSIDE_MARGIN_M`` inside the zone's edges, so a stroke that drifts carries it deeper into the zone rather than
   past it toward the handles;
 - a stroke starts only where the pusher stays ``HANDLE_GAP_M`` in front of the handles' axis: the pusher never
-  comes down between a handle and its drawer (where pulling back would open the drawer);
-- when the cube's straight path to the zone would pass the other cube or a plate, it first goes forward (away from
-  the robot) until that path is clear, then across.
+  comes down between a handle and its drawer (where pushing back toward the robot pulls the drawer open);
+- when the cube's straight way to the zone would pass the other cube, a plate or a handle, it follows the shortest
+  route around them (a search on a 1 cm grid), each stroke to the farthest point of it in clear sight.
 
 A stroke whose cube path or pusher would pass an obstacle is never made; with no safe stroke left the expert stops.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, NamedTuple
@@ -25,24 +27,27 @@ import numpy as np
 
 from hypergoal.sim_bridge.expert import Move, Replan, nearest_equivalent_yaw
 
-#: the cube aims this far short of the zone's centre, along the cabinet's depth axis toward the robot [m]
+#: the cube aims this far short of the zone's centre, along ``SweepRoute.forward`` toward the robot [m]
 AIM_SHORT_M = 0.02
 #: pushing stops once the cube's centre is this far inside each of the zone's edges [m]
 INSIDE_MARGIN_M = 0.015
 #: a stroke's start (the TCP, before it comes down) stays this far in front of the handles' axis [m]: the pusher
 #: reaches up to ~3.5 cm from the TCP (2 cm along the stroke, 2.5 cm across), the handle is 0.8 cm thick
 HANDLE_GAP_M = 0.06
-#: a stroke moves the cube at most this far [m]: over a longer push the cube turns and slides along the pusher
-#: (toward the robot when pushed across), so the next stroke squares it up again
+#: a stroke moves the cube at most this far [m]: over a longer push the cube turns and slides along the pusher, so
+#: the next stroke, planned from where it is, squares it up again
 MAX_STROKE_M = 0.09
 #: a stroke that would move the cube less than this is not made [m]
 MIN_STROKE_M = 0.005
-#: a cube this close to its crossing depth [m] crosses without another forward stroke
-DEPTH_TOLERANCE_M = 0.02
-#: steps [m] in which the forward detour is lengthened until the way across is clear
-DETOUR_STEP_M = 0.01
 #: the route to the zone keeps this much more than the obstacles' radii [m]: room for the cube's drift on the way
 ROUTE_MARGIN_M = 0.02
+#: the route search's grid: cell side [m], and the table area it covers: depth (along ``forward``) and lateral
+#: offset from the robot base [m]
+GRID_M = 0.01
+GRID_DEPTH_M = (0.30, 0.75)
+GRID_LATERAL_M = (-0.34, 0.34)
+#: the cube's route keeps its centre this far in front of the handles' axis [m]
+ROUTE_HANDLE_GAP_M = 0.06
 #: see :func:`_clear` [m]
 RELAX_M = 0.005
 MAX_STROKES = 8
@@ -63,10 +68,10 @@ class SweepRoute:
     """What the tabletop's sweep expert needs of the scene.
 
     ``cube``: the site of the cube to push. ``zone_xy`` (2,) [m] the zone's centre, ``zone_half_m`` its half side
-    (zones are square and axis-aligned). ``forward`` (2,) unit vector, the cabinet's depth axis (from the robot
-    toward the zones). ``handle_gap_m(point)``: how far [m] the point (2,) lies in front of the handles' axis
-    (negative: beyond it). ``obstacles(arm)``: what the cube's path (and, unless low, the pusher's way from its
-    start to the cube) keeps clear of, where it is now."""
+    (zones are square and axis-aligned). ``forward`` (2,) unit vector from the robot toward the zones.
+    ``handle_gap_m(point)``: how far [m] the point (2,) lies in front of the handles' axis (negative: beyond it).
+    ``obstacles(arm)``: what the cube's path and the pusher's way down and to the cube keep clear of, where it is
+    now."""
 
     cube: str
     zone_xy: np.ndarray
@@ -119,23 +124,68 @@ def inside_zone(route: SweepRoute, cube_xy: np.ndarray) -> bool:
 
 
 def leg_target(route: SweepRoute, cube_xy: np.ndarray, blockers: list[Obstacle]) -> np.ndarray:
-    """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else
-    straight forward to the zone centre's depth (along ``route.forward``), or deeper, as far as the zone allows,
-    until the way across from there is clear: then across, so the crossing runs along a face the forward push
-    squared up, with the zone's depth on either side for the cube's drift; the aim point when no depth clears the
-    way."""
+    """Where the next stroke takes the cube (2,) [m]: the aim point when the straight way there is clear; else the
+    farthest point of the shortest route (:func:`grid_route`) that the cube sees clear from where it is; the aim
+    point when there is no route."""
     aim = route.zone_xy - route.forward * AIM_SHORT_M
     if _clear(cube_xy, aim, blockers, cube_xy, margin_m=ROUTE_MARGIN_M):
         return aim
-    forward_m = max(0.0, float((route.zone_xy - cube_xy) @ route.forward))  # to the zone centre's depth
-    deepest_m = float((route.zone_xy - cube_xy) @ route.forward) + route.zone_half_m - INSIDE_MARGIN_M
-    for step in range(int(max(deepest_m - forward_m, 0.0) / DETOUR_STEP_M) + 1):
-        via = cube_xy + route.forward * (forward_m + step * DETOUR_STEP_M)
-        across = route.zone_xy + route.forward * float((via - route.zone_xy) @ route.forward)  # the zone at via's depth
-        if (_clear(cube_xy, via, blockers, cube_xy, margin_m=ROUTE_MARGIN_M)
-                and _clear(via, across, blockers, margin_m=ROUTE_MARGIN_M)):
-            return via if float((via - cube_xy) @ route.forward) > DEPTH_TOLERANCE_M else across
-    return aim
+    path = grid_route(route, cube_xy, aim, blockers)
+    if path is None:
+        return aim
+    for point in reversed(path[1:]):
+        if _clear(cube_xy, point, blockers, cube_xy, margin_m=ROUTE_MARGIN_M):
+            return point
+    return path[1] if len(path) > 1 else aim
+
+
+def grid_route(route: SweepRoute, start_xy: np.ndarray, goal_xy: np.ndarray,
+               blockers: list[Obstacle]) -> list[np.ndarray] | None:
+    """The shortest way (8-connected cells of ``GRID_M``) for the cube's centre from ``start_xy`` to ``goal_xy``
+    (each (2,) [m]) that keeps ``ROUTE_MARGIN_M`` more than every obstacle's radius (no nearer than now to one the
+    cube is already within) and ``ROUTE_HANDLE_GAP_M`` in front of the handles, inside the grid's table area: the
+    points (2,) [m] from ``start_xy`` to ``goal_xy``, or None when there is none."""
+    lateral = np.array([-route.forward[1], route.forward[0]])
+    depths = np.arange(GRID_DEPTH_M[0], GRID_DEPTH_M[1] + 1e-9, GRID_M)
+    sides = np.arange(GRID_LATERAL_M[0], GRID_LATERAL_M[1] + 1e-9, GRID_M)
+    cells = depths[:, None, None] * route.forward + sides[None, :, None] * lateral  # (D, L, 2)
+    free = np.array([[route.handle_gap_m(c) >= ROUTE_HANDLE_GAP_M for c in row] for row in cells])
+    for centre, radius, _ in blockers:
+        keep = min(radius + ROUTE_MARGIN_M, float(np.linalg.norm(start_xy - centre)) - RELAX_M)
+        free &= np.linalg.norm(cells - centre, axis=-1) >= keep
+
+    def cell_of(point: np.ndarray) -> tuple[int, int]:
+        return (int(np.clip(round((point @ route.forward - depths[0]) / GRID_M), 0, len(depths) - 1)),
+                int(np.clip(round((point @ lateral - sides[0]) / GRID_M), 0, len(sides) - 1)))
+
+    start, goal = cell_of(start_xy), cell_of(goal_xy)
+    free[start] = free[goal] = True
+    came_from: dict[tuple[int, int], tuple[int, int]] = {}
+    cost = {start: 0.0}
+    frontier = [(0.0, start)]
+    while frontier:
+        so_far, cell = heapq.heappop(frontier)
+        if cell == goal:
+            break
+        if so_far > cost[cell]:
+            continue
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                nxt = (cell[0] + di, cell[1] + dj)
+                if (di, dj) == (0, 0) or not (0 <= nxt[0] < len(depths) and 0 <= nxt[1] < len(sides)) \
+                        or not free[nxt]:
+                    continue
+                new_cost = so_far + math.hypot(di, dj)
+                if new_cost < cost.get(nxt, math.inf):
+                    cost[nxt], came_from[nxt] = new_cost, cell
+                    heapq.heappush(frontier, (new_cost, nxt))
+    if goal not in cost:
+        return None
+    cells_back = [goal]
+    while cells_back[-1] != start:
+        cells_back.append(came_from[cells_back[-1]])
+    points = [cells[c] for c in reversed(cells_back)]
+    return [np.asarray(start_xy, float), *points[1:-1], np.asarray(goal_xy, float)]
 
 
 def stroke_directions(cube_yaw_rad: float, to_go: np.ndarray) -> list[np.ndarray]:
