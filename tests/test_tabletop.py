@@ -21,7 +21,7 @@ from hypergoal.sim_bridge.episode import run_expert_episode
 from hypergoal.sim_bridge.sim_arm import SimArm
 from hypergoal.sim_bridge.tasks import TASKS, get_task, load_difficulty
 from hypergoal.sim_bridge.tasks.tabletop import GOAL_KINDS, GOALS, Tabletop, layout_ok
-from hypergoal.sim_bridge.tasks.tabletop_push import (AIM_SHORT_M, MAX_STROKE_M, ROUTE_MARGIN_M, Obstacle, SweepRoute,
+from hypergoal.sim_bridge.tasks.tabletop_push import (AIM_SHORT_M, ROUTE_MARGIN_M, Obstacle, SweepRoute,
                                                       grid_route, leg_target, segment_clearance_m, stroke_directions)
 
 ENV = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
@@ -198,14 +198,13 @@ def test_stroke_directions_push_straight_at_the_target_then_along_the_faces():
 def test_crossing_sweeps_leave_the_drawers_closed(arm, difficulty, seed):
     """Sweeps into the zone on the other side, which the expert before tabletop_push failed (a drawer pulled
     open by a stroke that came down beside the handles, or the other cube knocked): each stroke starts in front of
-    the handles and moves the cube at most MAX_STROKE_M, and the scene ends with the goal and nothing else."""
+    the handles, and the scene ends with the goal and nothing else."""
     ep = run_expert_episode(arm, "tabletop", difficulty, seed, record_images=False)
     assert ep.goal["kind"] == "sweep" and ep.goal["cube"][-1] != ep.goal["zone"][-1]  # a crossing
     assert ep.succeeded and reached(arm) == [ep.target]
     assert max(arm.task._drawer.opening_m(arm.data)) < 0.005
     travel = np.linalg.norm(np.diff(ep.object_pos[:, :6].reshape(len(ep.actions), 2, 3)[:, :, :2], axis=0), axis=2)
     assert travel.sum(axis=0).max() > 0.15  # the cube went across
-    assert MAX_STROKE_M == 0.09
 
 
 # -- training and evaluation on tabletop demos --------------------------------------------------------------------

@@ -81,7 +81,7 @@ PUSH = PusherGeometry(hover_z_m=PUSH_HOVER_Z_M, push_z_m=PUSH_Z_M,
                       standoff_m=C.CUBE_HALF_M + sweep.PUSHER_HALF_M, approach_gap_m=sweep.APPROACH_GAP_M,
                       retreat_m=sweep.RETREAT_M, speed_m_s=sweep.PUSH_SPEED_M_S)
 
-#: the drawer expert holds the hand this long above the handle before coming down [s] (:func:`drawer_plan`)
+#: the drawer expert holds the hand this long in front of the handle before sliding onto it [s] (:func:`drawer_plan`)
 DRAWER_SETTLE_S = 0.4
 
 #: success: a cube left alone (not the goal's) stays this close to where it started [m]
@@ -288,22 +288,22 @@ class Tabletop(Task):
 
 def drawer_plan(data: mujoco.MjData, drawer: str, cabinet_yaw_rad: float) -> list:
     """The drawer task's expert (come down in front of the handle with the fingers part open, slide onto it, close,
-    pull ``drawer.PULL_M``, let go, back off) with a hold of ``DRAWER_SETTLE_S`` above the handle before the way
-    down: the tabletop's cabinet stands 20 cm further out than the drawer task's, where DART noise on the approach
-    leaves the hand centimetres behind its target when the noise stops; without the hold the fingers then close in
-    front of the handle."""
+    pull ``drawer.PULL_M``, let go, back off) with a hold of ``DRAWER_SETTLE_S`` where the way down ends in front
+    of the handle, below the height where DART noise stops, before sliding onto it: the tabletop's cabinet stands
+    20 cm further out than the drawer task's, where the noise on the way down leaves the hand centimetres off its
+    target when it stops; without the hold the fingers then close in front of the handle."""
     handle = data.site(f"{drawer}_handle").xpos.copy()
     pull_dir = -np.array([math.cos(cabinet_yaw_rad), math.sin(cabinet_yaw_rad), 0.0])
     yaw = nearest_equivalent_yaw(cabinet_yaw_rad + math.pi / 2, math.pi)
     pulled = handle + pull_dir * drawer_task.PULL_M
     up = np.array([0.0, 0.0, drawer_task.HOVER_ABOVE_M])
     front = handle + pull_dir * drawer_task.APPROACH_FRONT_M
+    low = np.array([0.0, 0.0, drawer_task.APPROACH_LOW_M])
     backed = pulled + pull_dir * drawer_task.BACK_OFF_M
     return [
-        Move((tuple(front + up),), yaw, gripper=drawer_task.APPROACH_OPENING),
+        Move((tuple(front + up), tuple(front + low)), yaw, gripper=drawer_task.APPROACH_OPENING),
         Grip(drawer_task.APPROACH_OPENING, dwell_s=DRAWER_SETTLE_S),
-        Move((tuple(front + [0, 0, drawer_task.APPROACH_LOW_M]), tuple(handle)), yaw,
-             gripper=drawer_task.APPROACH_OPENING),
+        Move((tuple(handle),), yaw, gripper=drawer_task.APPROACH_OPENING),
         Grip(0.0),
         Move((tuple(pulled),), yaw, gripper=0.0, speed_m_s=drawer_task.PULL_SPEED_M_S),
         Grip(1.0),
