@@ -47,18 +47,22 @@ def batch(stage: str, b: int, cfg) -> dict[str, torch.Tensor]:
     return out
 
 
-def time_steps(objective: Objective, stage: str, data: dict, steps: int) -> np.ndarray:
+def time_steps(objective: Objective, stage: str, data: dict, steps: int, cpu_s: list | None = None) -> np.ndarray:
+    """Wall-clock seconds of each step after 3 warm-up steps; ``cpu_s`` collects this process's CPU seconds of each
+    (all threads), which another process on the same cores inflates less than the wall clock."""
     params = [p for p in objective.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=1e-4)
     times = []
     for i in range(steps + 3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         loss = objective(data, stage)["total"]
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         if i >= 3:
             times.append(time.perf_counter() - t0)
+            if cpu_s is not None:
+                cpu_s.append(time.process_time() - c0)
     return np.array(times)
 
 
@@ -143,7 +147,7 @@ def main() -> None:
     if args.augmentation:
         return bench_augmentation(args)
     cfg = load_train_config()
-    rows = {}
+    rows, cpu = {}, {}
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) at the start, {os.cpu_count()} cores", flush=True)
     runs = [("policy", v, "") for v in VARIANTS] + ([] if args.no_pretrain else [("pretrain", "full", "")])
     if args.compile:
@@ -165,17 +169,19 @@ def main() -> None:
         if stage == "pretrain":
             data.pop("image_prev")
         started = time.perf_counter()
-        t = time_steps(objective, stage, data, args.steps)
-        rows[(stage, name)] = t
+        cpu_s: list[float] = []
+        t = time_steps(objective, stage, data, args.steps, cpu_s)
+        rows[(stage, name)], cpu[(stage, name)] = t, np.median(cpu_s)
         if compiled:
             print(f"(compile and warm-up of {name}: {time.perf_counter() - started - t.sum():.0f} s)")
         print(f"{stage:8s} {name:22s} params {count_parameters(policy) / 1e6:5.2f} M  step median "
               f"{np.median(t) * 1e3:7.1f} ms  p99 {np.percentile(t, 99) * 1e3:7.1f} ms  "
-              f"{args.batch / np.median(t):8.0f} samples/s", flush=True)
+              f"{args.batch / np.median(t):8.0f} samples/s  cpu median {cpu[(stage, name)] * 1e3:7.1f} ms", flush=True)
     ref = np.median(rows[("policy", "gcbc")])
     for stage, name in rows:
         if stage == "policy":
-            print(f"policy stage, {name} vs gcbc: {np.median(rows[(stage, name)]) / ref:.2f}x the step time")
+            print(f"policy stage, {name} vs gcbc: {np.median(rows[(stage, name)]) / ref:.2f}x the step time, "
+                  f"{cpu[(stage, name)] / cpu[('policy', 'gcbc')]:.2f}x its CPU time")
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) at the end")
 
 
