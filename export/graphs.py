@@ -61,11 +61,13 @@ class ProprioGraph(nn.Module):
         return self.proprio(proprio_norm)
 
 
-#: initializers --int8 and --fp16 leave in float32: HyPoGen's read-outs of an update code (the buffer ``readout`` of
-#: the hypernet graphs' ``precomputed``; ``readout`` and ``readout_quad`` of the full variant's policy graph), whose
-#: quadratic forms give an update's mean square; its variance is that minus the squared mean, which a coarser copy
-#: cancels (int8 moved a small model's joint targets by 209 rad)
-FULL_PRECISION = frozenset({"precomputed.readout", "readout", "readout_quad"})
+#: initializers --int8 and --fp16 leave in float32: HyPoGen's read-outs of an update code (the buffers ``readout``,
+#: ``factor_sums``, ``readout_probes`` and ``centred_bias`` of the hypernet graphs' ``precomputed``; ``readout`` and
+#: ``readout_quad`` of the full variant's policy graph), whose quadratic forms give an update's mean square; its
+#: variance is that minus the squared mean, which a coarser copy cancels (int8 moved a small model's joint targets
+#: by 209 rad)
+FULL_PRECISION = frozenset({"precomputed.readout", "precomputed.factor_sums", "precomputed.readout_probes",
+                            "precomputed.centred_bias", "readout", "readout_quad"})
 
 
 class _Precomputed(nn.Module):
