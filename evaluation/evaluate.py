@@ -349,8 +349,8 @@ def run_eval(bundle: Path | str, task: str, difficulty: str, first_seed: int, ep
                         max_steps=max_steps, camera_perturbation=perturb.camera,
                         goal_perturbation=perturb_goal.camera, progress=progress,
                         goal=goal, workers=workers, ray_address=ray_address, rerun_dir=rerun_dir)
-    header = {"bundle": str(bundle), "bundle_sha256": fingerprint, "variant": policy.variant, "task": task,
-              "difficulty": difficulty,
+    header = {"bundle": str(bundle), "bundle_sha256": fingerprint, "variant": policy.variant,
+              "training_seed": policy.manifest.doc.checkpoint.seed, "task": task, "difficulty": difficulty,
               "first_seed": first_seed, "perturb": perturb.name, "perturb_goal": perturb_goal.name,
               "epsilon": goal.epsilon, "seconds": round(time.monotonic() - start, 1),
               **perturb.header(), **perturb_goal.header("goal_")}

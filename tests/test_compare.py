@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from hypergoal.evaluation.compare import Paired, ReportMismatch, mcnemar_exact_p, pair_reports, wilson_interval
+from hypergoal.evaluation.compare import (Paired, ReportMismatch, SeedComparison, mcnemar_exact_p, pair_reports,
+                                          permutation_p, rollout_outcomes, wilson_interval)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -73,3 +74,74 @@ def test_compare_models_prints_each_difficulty_and_the_pooled_row(tmp_path):
     missing = subprocess.run([sys.executable, str(REPO / "bench/compare_models.py"), "--pair", "sweep", "full", "goal",
                               "--root", str(tmp_path)], capture_output=True, text=True)
     assert missing.returncode == 1 and "no report" in missing.stderr and "sweep_goal_d0.json" in missing.stderr
+
+
+def test_permutation_p_counts_the_splits_at_least_as_far_apart():
+    # 3 + 3 seeds: 20 splits; the observed one and its mirror are the two most extreme
+    assert permutation_p([0.9, 0.8, 0.85], [0.5, 0.6, 0.55]) == pytest.approx(2 / 20)
+    assert permutation_p([0.7, 0.7], [0.7, 0.7, 0.7]) == 1.0
+    # 2 + 3: 10 splits; {0.9, 0.1} against {0.5, 0.5, 0.5} has gap 0 -> every split is as far apart
+    assert permutation_p([0.9, 0.1], [0.5, 0.5, 0.5]) == 1.0
+    # the two lowest of five on one side: only that split has the largest gap (the mirror is another size)
+    assert permutation_p([0.1, 0.2], [0.8, 0.9, 1.0]) == pytest.approx(1 / 10)
+
+
+def _outcomes(*rates, n=20, difficulty="d0"):
+    """training seed -> rollouts, seed s solving the first round(rate * n) of n rollout seeds"""
+    return {s: {(difficulty, 10000 + i): i < round(r * n) for i in range(n)} for s, r in enumerate(rates)}
+
+
+def test_a_lead_is_established_only_when_rollouts_and_seeds_agree():
+    ahead = SeedComparison(_outcomes(0.95, 1.0, 0.9), _outcomes(0.5, 0.6, 0.55))
+    assert ahead.rates_a == {0: 0.95, 1: 1.0, 2: 0.9} and ahead.pooled_a == (57, 60) and ahead.pooled_b == (33, 60)
+    assert ahead.per_seed[0] == Paired(both=10, only_a=9, only_b=0, neither=1)
+    assert ahead.pooled_paired.only_a == 24 and ahead.pooled_paired.only_b == 0 and ahead.pooled_paired.n == 60
+    assert ahead.seed_p == pytest.approx(0.1) and ahead.verdict == "A ahead"
+    assert SeedComparison(ahead.outcomes_b, ahead.outcomes_a).verdict == "B ahead"
+    # one bad seed of the better family: the rollouts still say A, the seeds overlap -> not established
+    overlap = SeedComparison(_outcomes(0.95, 1.0, 0.5), _outcomes(0.5, 0.6, 0.55))
+    assert overlap.pooled_paired.p_value < 0.05 and overlap.verdict == "not established"
+    # one seed a side is never enough, however lopsided
+    assert SeedComparison(_outcomes(1.0), _outcomes(0.0)).verdict == "not established"
+    # seeds apart but the rollouts too few to say so
+    close = SeedComparison(_outcomes(0.6, 0.65, n=20), _outcomes(0.5, 0.55, n=20))
+    assert close.pooled_paired.p_value >= 0.05 and close.verdict == "not established"
+
+
+def test_seeds_evaluated_on_other_rollouts_are_refused():
+    with pytest.raises(ReportMismatch, match="different rollouts"):
+        SeedComparison(_outcomes(0.5, 0.5), _outcomes(0.5, n=19))
+    with pytest.raises(ReportMismatch, match="in two reports"):
+        rollout_outcomes([_report([True]), _report([False])])
+    with pytest.raises(ReportMismatch, match="several tasks"):
+        rollout_outcomes([_report([True]), _report([True], task="stack", difficulty="d1")])
+
+
+def test_seed_table_prints_each_difficulty_and_the_pooled_row(tmp_path):
+    # family "full": seeds 0 and 1 (sweep_full_d0.json, sweep_fulls1_d0.json); "gcbc": seeds 0, 1, 2
+    rates = {"full": (1.0, 0.9), "gcbc": (0.4, 0.5, 0.3)}
+    for d in ("d0", "d1"):
+        for family, seeds in rates.items():
+            for s, rate in enumerate(seeds):
+                name = f"sweep_{family}{f's{s}' if s else ''}_{d}.json"
+                outcomes = [i < round(rate * 10) for i in range(10)]
+                (tmp_path / name).write_text(json.dumps(_report(outcomes, difficulty=d, training_seed=s)))
+    (tmp_path / "sweep_fullsharp_d0.json").write_text(json.dumps(_report([False] * 10)))  # another family
+    run = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "gcbc",
+                          "--root", str(tmp_path), "--difficulty", "d0", "d1"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    rows = {cells[3]: cells for cells in (line.split(" | ") for line in run.stdout.splitlines()[2:])}
+    d0 = rows["d0"]
+    assert d0[4:6] == ["s0 1.00, s1 0.90", "s0 0.40, s1 0.50, s2 0.30"]
+    assert d0[6].startswith("0.95 (") and d0[7].startswith("0.40 (")
+    # seed 0: 6 only A of 10 -> 2/64; seed 1: 4 only A -> 2/16; pooled 10 : 0 -> 2/1024
+    assert d0[8] == "s0 0.031, s1 0.12" and d0[9] == "0.002" and d0[10] == "0.1"
+    assert d0[11] == "full ahead |"
+    assert rows["pooled"][6].startswith("0.95") and rows["pooled"][9] == "1.9e-06"  # 20 : 0 -> 2/2^20
+    (tmp_path / "sweep_fulls1_d1.json").write_text(json.dumps(_report([True] * 10, difficulty="d1", training_seed=2)))
+    wrong = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "gcbc",
+                            "--root", str(tmp_path), "--difficulty", "d1"], capture_output=True, text=True)
+    assert wrong.returncode == 1 and "records training seed 2 but its name says 1" in wrong.stderr
+    missing = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "goal",
+                              "--root", str(tmp_path), "--difficulty", "d0"], capture_output=True, text=True)
+    assert missing.returncode == 1 and "no report of goal on sweep d0" in missing.stderr

@@ -79,6 +79,8 @@ def test_each_cell_is_the_report_hypergoal_eval_writes(models, env, first_grid, 
             in_grid = report(out / f"{task}_{name}_d0.json")
             shipped = models / ("models/goal_shipped" if name == "g" else "gcbc")
             assert in_grid["bundle_sha256"] == sha256_file(shipped / "SHA256SUMS")  # which bundle it was
+            trained = yaml.safe_load((shipped / "manifest.yaml").read_text())["checkpoint"]["seed"]
+            assert isinstance(trained, int) and in_grid["training_seed"] == trained  # and its training seed
             assert in_grid == report(single)  # hypergoal-eval records it too
             assert [r["seed"] for r in in_grid["rollouts"]] == [10000, 10001] and in_grid["perturb"] == "none"
     assert report(out / "reach_g_d0.json")["variant"] == "goal"
