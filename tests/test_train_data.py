@@ -174,6 +174,29 @@ def test_sampled_indices_goals_and_chunks_follow_the_demos(tmp_path):
     assert store.is_valid[store.frame_demo[valid["idx_cur"]]].all()
 
 
+def test_a_share_of_goals_is_the_demos_last_frame(tmp_path):
+    lengths = [9, 12, 20, 30]
+    uniform = lengths_store(tmp_path, lengths, DataConfig(image_size_px=8, valid_fraction=0))
+    stats = NormStats.from_store(uniform)
+    base = sample_batch(uniform, stats, "train", 20000, np.random.default_rng(0))
+    (tmp_path / "demos.hdf5").unlink()
+    final = lengths_store(tmp_path, lengths, DataConfig(image_size_px=8, valid_fraction=0, final_goal_fraction=0.5))
+    batch = sample_batch(final, stats, "train", 20000, np.random.default_rng(0))
+    cur = batch["idx_cur"]
+    last = final.demo_start[final.frame_demo[cur]] + final.demo_length[final.frame_demo[cur]] - 1
+    np.testing.assert_array_equal(cur, base["idx_cur"])  # the same frames: only the goals differ
+    moved = batch["idx_goal"] != base["idx_goal"]
+    assert (batch["idx_goal"][moved] == last[moved]).all()  # a changed goal is the last frame
+    # half the goals are set to the last frame; the other half keep their uniform draw (1/(last - t) of which
+    # already was the last frame), so about half of the goals that were not the last frame move
+    was_last = base["idx_goal"] == last
+    assert 0.47 < moved[~was_last].mean() < 0.53
+    share_last = (batch["idx_goal"] == last).mean()
+    assert share_last == pytest.approx(0.5 + 0.5 * was_last.mean(), abs=0.02)
+    # off (the default), nothing more is drawn: the batch is the one of a store without the field
+    assert DataConfig().final_goal_fraction == 0
+
+
 def test_iterate_split_visits_every_frame_once(tmp_path):
     store = lengths_store(tmp_path, [4, 7, 9, 5], DataConfig(image_size_px=8, valid_fraction=0.25))
     stats = NormStats.from_store(store)

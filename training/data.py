@@ -61,6 +61,9 @@ class DataConfig:
         default=None, min_items=4, max_items=4, items_ge=0)
     context: ContextFrames = spec("frames the policy sees (t-1 and t)", default=CONTEXT_FRAMES)
     chunk: int = spec("future actions per sample", default=8, gt=0)
+    final_goal_fraction: float = spec(
+        "share of samples whose goal is their demo's last frame (what a goal image shows at run time: the task done, "
+        "the arm home) instead of a later frame drawn uniformly; 0 draws nothing extra", default=0.0, ge=0, le=1)
     valid_fraction: float = spec("share of demos held out for validation in the files without robomimic split "
                                  "masks (or in every file when split_from_masks is false)", default=0.1, ge=0, lt=1)
     split_seed: int = spec("seed that chooses the validation demos", default=0, ge=0)
@@ -564,9 +567,11 @@ def _gather(store: DemoStore, stats: NormStats, t: np.ndarray, rng: np.random.Ge
     idx_prev = np.maximum(t - 1, start)
     idx_next = np.minimum(t + 1, last)
     steps = np.minimum(t[:, None] + np.arange(store.cfg.chunk), last[:, None])
+    goal = rng.integers(idx_next, last + 1)  # uniform over t+1..last; t itself only at the last frame
+    if store.cfg.final_goal_fraction > 0:
+        goal = np.where(rng.random(t.shape[0]) < store.cfg.final_goal_fraction, last, goal)
     batch = {
-        "idx_prev": idx_prev, "idx_cur": t, "idx_next": idx_next,
-        "idx_goal": rng.integers(idx_next, last + 1),  # uniform over t+1..last; t itself only at the last frame
+        "idx_prev": idx_prev, "idx_cur": t, "idx_next": idx_next, "idx_goal": goal,
         "proprio_prev": stats.normalize_proprio(store.proprio[idx_prev]),
         "proprio_cur": stats.normalize_proprio(store.proprio[t]),
         "actions": stats.normalize_actions(store.actions[steps]),
@@ -595,9 +600,10 @@ def sample_batch(store: DemoStore, stats: NormStats, split: str, batch_size: int
 
     Returns int64 global frame indices (B,): ``idx_prev`` t-1 (t at a demo's first frame), ``idx_cur`` t,
     ``idx_next`` t+1 (t at its last frame), ``idx_goal`` uniform over the later frames t+1..last of the same demo
-    (t at its last frame); float32 ``proprio_prev``, ``proprio_cur`` (B, J+G) normalised; ``actions``
-    (B, chunk, A) normalised actions t..t+chunk-1, padded with the demo's last action past its end; and
-    ``privileged`` (B, P) of frame t, only when the store has privileged state.
+    (t at its last frame), or that demo's last frame for a ``final_goal_fraction`` share of the samples; float32
+    ``proprio_prev``, ``proprio_cur`` (B, J+G) normalised; ``actions`` (B, chunk, A) normalised actions
+    t..t+chunk-1, padded with the demo's last action past its end; and ``privileged`` (B, P) of frame t, only when
+    the store has privileged state.
     """
     _check_batch_size(batch_size)
     frames = _nonempty_split(store, split)
