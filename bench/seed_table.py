@@ -75,6 +75,12 @@ def comparisons(root: Path, task: str, a: str, b: str, difficulties: list[str]) 
             if not reports:
                 raise ReportMismatch(f"no report of {family} on {task} {d} under {root} ({task}_{family}_{d}.json "
                                      f"or {task}_{family}s<seed>_{d}.json); evaluate it or leave {d} out.")
+        every = [r for reports in found for r in reports.values()]
+        for option in ("perturb", "perturb_goal"):  # absent in a report: none
+            runs = sorted({r.get(option, "none") for r in every})
+            if len(runs) > 1:
+                raise ReportMismatch(f"the {task} {d} reports of {a} and {b} ran with different "
+                                     f"--{option.replace('_', '-')} ({', '.join(runs)}); compare reports run alike.")
         per_d[d] = found
     rows = []
     for d, (ra, rb) in per_d.items():

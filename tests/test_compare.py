@@ -142,6 +142,10 @@ def test_seed_table_prints_each_difficulty_and_the_pooled_row(tmp_path):
     wrong = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "gcbc",
                             "--root", str(tmp_path), "--difficulty", "d1"], capture_output=True, text=True)
     assert wrong.returncode == 1 and "records training seed 2 but its name says 1" in wrong.stderr
+    (tmp_path / "sweep_gcbcs2_d0.json").write_text(json.dumps(_report([True] * 10, training_seed=2, perturb="camera")))
+    unlike = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "gcbc",
+                             "--root", str(tmp_path), "--difficulty", "d0"], capture_output=True, text=True)
+    assert unlike.returncode == 1 and "different --perturb (camera, none)" in unlike.stderr
     missing = subprocess.run([sys.executable, str(REPO / "bench/seed_table.py"), "--pair", "sweep", "full", "goal",
                               "--root", str(tmp_path), "--difficulty", "d0"], capture_output=True, text=True)
     assert missing.returncode == 1 and "no report of goal on sweep d0" in missing.stderr
