@@ -30,14 +30,19 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # the models on the encoder of config/train/task_chunk8_sharp.yaml (learned keypoint gain, cube weighted 5x);
 # "...eps" the same bundle exported again with the goal threshold chosen in closed loop (bench/epsilon_closed_loop.py);
 # "...s1" the same recipe with training seed 1 (the others: seed 0), "...18" with 18 instead of 12 policy epochs;
-# "...aug" the camera-augmented recipe (config/train/task_chunk8_sharp_aug.yaml), one encoder for the three variants.
+# "...aug" the camera-augmented recipe (config/train/task_chunk8_sharp_aug.yaml), one encoder for the three variants;
+# "...strong" its strong-level augmentation (config/train/stack_strong.yaml), "...strongfinal" the same with half the
+# goals the demo's last frame (stack_strong_final.yaml), one encoder for the three.
 # "...armlimits" (docs/results/arm_limits/): a shipped bundle evaluated again with the arm-side limits on (d0).
-ORDER = ["goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
+ORDER = ["gcbcstrong", "goalstrong", "goalstrongfinal", "goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
          "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
-NAMES = {"goalaug": "**Hyper-GoalNet G, camera-augmented recipe** (task_chunk8_sharp_aug.yaml)",
+NAMES = {"gcbcstrong": "**GCBC, strong camera augmentation** (stack_strong.yaml)",
+         "goalstrong": "**Hyper-GoalNet G, strong camera augmentation**",
+         "goalstrongfinal": "Hyper-GoalNet G, strong camera augmentation, half the goals final (stack_strong_final.yaml)",
+         "goalaug": "**Hyper-GoalNet G, camera-augmented recipe** (task_chunk8_sharp_aug.yaml)",
          "fullaug": "**Hyper-GoalNet (full), camera-augmented recipe**",
          "gcbcaug": "**GCBC, camera-augmented recipe**",
          "fullsharp": "**Hyper-GoalNet (full), cube-locating encoder** (task_chunk8_sharp.yaml)",
@@ -88,6 +93,8 @@ def main() -> None:
             if path.relative_to(root).parts[0] == ROBUSTNESS_FOLDER:
                 continue
             r = json.loads(path.read_text())
+            if "rollouts" not in r:  # not a hypergoal-eval report (docs/results/tabletop_expert/: the experts')
+                continue
             name = path.stem if path.name != "report.json" else path.parent.name
             variant = name[len(r["task"]) + 1:].rsplit("_", 1)[0]
             cells[(r["task"], variant)][column(r)] = r

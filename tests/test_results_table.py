@@ -142,6 +142,8 @@ def test_the_results_table_leaves_the_robustness_reports_out(tmp_path):
     shutil.copy(ROOT / "docs" / "results" / "pick_place_gcbc_d0.json", root)  # 0.98, committed
     write_report(root / "robustness" / "pick_place_gcbc_d0.json", "pick_place", "gcbc", "d0", "none", "none",
                  outcomes(1, 0, 0, 1))  # 0.50, the shipped bundle's: not this table's row
+    (root / "tabletop_expert").mkdir()  # another kind of JSON (bench/tabletop_expert_success.py's): no row either
+    shutil.copy(ROOT / "docs" / "results" / "tabletop_expert" / "report.json", root / "tabletop_expert")
     proc = subprocess.run([sys.executable, "bench/results_table.py", "--root", str(root)], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
