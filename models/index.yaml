@@ -9,6 +9,8 @@ pick_place:
   full: pick_place_full  # 1.00 / 0.88 / 0.64
   goal: pick_place_goal  # G-variant (weights once per goal): 1.00 / 0.96 / 0.60
 stack:
+  # trained with the strong camera augmentation (config/train/stack_strong.yaml): clean 1.00 / 0.98 / 0.74, and 0.98
+  # at d0 under --perturb camera, where the GCBC shipped before it solved 0.05 (docs/results.md, "Robustness")
   gcbc: stack_gcbc
   full: stack_full       # Hyper-GoalNet, as good as the GCBC on stack (hypergoal-run --variant full)
 drawer:
