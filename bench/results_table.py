@@ -33,7 +33,8 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # "...aug" the camera-augmented recipe (config/train/task_chunk8_sharp_aug.yaml), one encoder for the three variants;
 # "...strong" its strong-level augmentation (config/train/stack_strong.yaml), "...strongfinal" the same with half the
 # goals the demo's last frame (stack_strong_final.yaml), one encoder for the three.
-# "...armlimits" (docs/results/arm_limits/): a shipped bundle evaluated again with the arm-side limits on (d0).
+# The reports in docs/results/arm_limits/ (shipped bundles again with the arm-side limits on, d0) have their own
+# table in docs/results.md and are left out here, as are the robustness grid's.
 ORDER = ["gcbcstrong", "goalstrong", "goalstrongfinal", "goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
          "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
@@ -90,7 +91,7 @@ def main() -> None:
     cells = defaultdict(dict)
     for root in args.root or ["docs/results"]:
         for path in sorted(Path(root).glob("**/*.json")):
-            if path.relative_to(root).parts[0] == ROBUSTNESS_FOLDER:
+            if path.relative_to(root).parts[0] in (ROBUSTNESS_FOLDER, "arm_limits"):  # tables of their own
                 continue
             r = json.loads(path.read_text())
             if "rollouts" not in r:  # not a hypergoal-eval report (docs/results/tabletop_expert/: the experts')
