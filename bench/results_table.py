@@ -35,13 +35,15 @@ from hypergoal.sim_bridge.tasks import MANIPULATION_TASKS
 # goals the demo's last frame (stack_strong_final.yaml), one encoder for the three.
 # The reports in docs/results/arm_limits/ (shipped bundles again with the arm-side limits on, d0) have their own
 # table in docs/results.md and are left out here, as are the robustness grid's.
-ORDER = ["gcbcstrong", "goalstrong", "goalstrongfinal", "goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
+ORDER = ["gcbcstrong", "gcbcstrongs1", "goalstrong", "goalstrongs1", "goalstrongfinal", "goalaug", "fullaug", "gcbcaug", "fullsharps1", "fullsharp", "fullsharp18", "gcbcsharp", "gcbcsharps1", "gcbcsharps2", "goalsharp",
          "hyperzerosharp", "noshapingsharp", "gcbcsharp2200e48eps",
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
 NAMES = {"gcbcstrong": "**GCBC, strong camera augmentation** (stack_strong.yaml)",
+         "gcbcstrongs1": "GCBC, strong camera augmentation, training seed 1",
          "goalstrong": "**Hyper-GoalNet G, strong camera augmentation**",
+         "goalstrongs1": "Hyper-GoalNet G, strong camera augmentation, training seed 1",
          "goalstrongfinal": "Hyper-GoalNet G, strong camera augmentation, half the goals final (stack_strong_final.yaml)",
          "goalaug": "**Hyper-GoalNet G, camera-augmented recipe** (task_chunk8_sharp_aug.yaml)",
          "fullaug": "**Hyper-GoalNet (full), camera-augmented recipe**",

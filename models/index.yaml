@@ -13,8 +13,8 @@ stack:
   # at d0 under --perturb camera, where the GCBC shipped before it solved 0.05 (docs/results.md, "Robustness")
   gcbc: stack_gcbc
   full: stack_full       # Hyper-GoalNet, as good as the GCBC on stack (hypergoal-run --variant full)
-  # G-variant (weights once per goal) on the GCBC's strong-augmentation encoder: 1.00 / 0.90 / 0.64. Behind that
-  # GCBC pooled over d0-d2 (3 : 12 rollouts, p = 0.035, one training seed each): not established beyond seed noise
+  # G-variant (weights once per goal) on the GCBC's strong-augmentation encoder: 1.00 / 0.90 / 0.64; over two
+  # training seeds each, level with the GCBC (0.84 against 0.86 pooled, p = 0.42; bench/seed_table.py)
   goal: stack_goal
 drawer:
   gcbc: drawer_gcbc
