@@ -138,9 +138,11 @@ def latent_distance_max(policy, latents: np.ndarray) -> float:
     return float(np.sqrt(max(float(gram.max()), 0.0)))
 
 
-def camera_section(cfg: TrainConfig, frames_from: list, held_out: bool, log=print) -> dict | None:
+def camera_section(cfg: TrainConfig, frames_from: list, held_out: bool, log=print,
+                   tasks: list[str] | tuple[str, ...] = ()) -> dict | None:
     """The manifest's ``camera`` section (``hypergoal.frame_stats``) from the held-out demos' frames, widened by the
-    photometric augmentation ``cfg`` trained with; None (with a warning) when there are no frames."""
+    photometric augmentation ``cfg`` trained with; its source names the demos' ``tasks``; None (with a warning)
+    when there are no frames."""
     if not frames_from:
         log("warning: the bundle gets no camera statistics (no held-out frames); hypergoal-run's camera check will "
             "detect only a frozen camera; add them with python -m hypergoal.export.upgrade --camera-frames")
@@ -148,7 +150,9 @@ def camera_section(cfg: TrainConfig, frames_from: list, held_out: bool, log=prin
     where = "held-out validation demos" if held_out else "validation demos the checkpoint carries (not consecutive)"
     frames = sum(len(d.images) for d in frames_from)
     camera_side_px = cfg.data.crop_px[2] if cfg.data.crop_px is not None else frames_from[0].images.shape[1]
-    return summarise([d.images for d in frames_from], source=f"{frames} frames of {len(frames_from)} {where}",
+    of_tasks = f" ({', '.join(tasks)})" if tasks else ""
+    return summarise([d.images for d in frames_from],
+                     source=f"{frames} frames of {len(frames_from)} {where}{of_tasks}",
                      brightness=cfg.augment_brightness, contrast=cfg.augment_contrast,
                      pixel_noise_std=cfg.augment_pixel_noise_std, white_balance=cfg.augment_white_balance,
                      blur_sigma_camera_px=blur_sigma_at_camera(cfg.augment_blur_sigma_px, camera_side_px,
@@ -191,7 +195,8 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
     calibrate.require_goal_threshold(ckpt, checkpoint, demos, epsilon)
     parity_from = parity_demos(ckpt, checkpoint, demos, log)
     image_shape = parity_from[0].images.shape[1:] if parity_from else _source_image_shape(envs)
-    camera = camera_section(cfg, parity_from, bool(demos), log)
+    tasks = sorted({e["task"] for e in envs if "task" in e})
+    camera = camera_section(cfg, parity_from, bool(demos), log, tasks=tasks)
     factor = _resize_factor(cfg, image_shape)
 
     staging = out.parent / f".{out.name}.partial-{os.getpid()}"
@@ -257,7 +262,7 @@ def export_bundle(checkpoint: Path | str, out: Path | str, *, int8: bool = False
             "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "checkpoint": {"file": checkpoint.name, "sha256": meta["hypergoal.checkpoint_sha256"],
                            "seed": ckpt.get("seed"), "progress": ckpt.get("progress")},
-            "training": {"tasks": sorted({e["task"] for e in envs if "task" in e}),
+            "training": {"tasks": tasks,
                          "difficulties": sorted({e["difficulty"] for e in envs if "difficulty" in e}),
                          "demos": summary.get("demos"), "frames": summary.get("frames")},
             "graphs": graphs,

@@ -192,9 +192,14 @@ def test_every_shipped_bundle_carries_camera_statistics_of_its_task():
     index = yaml.safe_load((ROOT / "models" / "index.yaml").read_text())
     for task, variants in index.items():
         for folder in variants.values():
-            camera = read_manifest(ROOT / "models" / folder).doc.camera
+            manifest = read_manifest(ROOT / "models" / folder)
+            camera = manifest.doc.camera
             assert camera is not None, folder
-            assert task in camera.source and camera.frames >= 400
+            # rendered for the bundle (the source names the task), or the held-out demos of its training data
+            # (bundles exported before the source named their tasks: the manifest's training tasks say it)
+            of_task = task in camera.source or ("held-out validation demos" in camera.source
+                                                and task in manifest.raw["training"]["tasks"])
+            assert of_task and camera.frames >= 400, folder
             assert min(camera.seen.channel_std.low) > 0 and camera.seen.sharpness.low > 0
 
 
