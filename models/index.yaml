@@ -9,15 +9,19 @@ pick_place:
   full: pick_place_full  # 1.00 / 0.88 / 0.64
   goal: pick_place_goal  # G-variant (weights once per goal): 1.00 / 0.96 / 0.60
 stack:
-  # trained with the strong camera augmentation (config/train/stack_strong.yaml): clean 1.00 / 0.98 / 0.74, and 0.98
-  # at d0 under --perturb camera, where the GCBC shipped before it solved 0.05 (docs/results.md, "Robustness")
-  gcbc: stack_gcbc
-  full: stack_full       # Hyper-GoalNet, as good as the GCBC on stack (hypergoal-run --variant full)
-  # G-variant (weights once per goal) on the GCBC's strong-augmentation encoder: 1.00 / 0.90 / 0.64; over two
-  # training seeds each, level with the GCBC (0.84 against 0.86 pooled, p = 0.42; bench/seed_table.py)
+  # Hyper-GoalNet's G-variant (weights once per goal) on the strong camera augmentation's encoder is the default:
+  # over two training seeds each it is level with the GCBC (0.84 against 0.86 pooled over d0-d2, p = 0.42;
+  # bench/seed_table.py), so the GCBC's lead is not more than seed noise. 1.00 / 0.90 / 0.64, and 0.98 at d0 under
+  # --perturb camera, where the stack GCBC shipped before, trained without it, solved 0.05 (docs/results.md)
   goal: stack_goal
+  # the GCBC of the same recipe and encoder (config/train/stack_strong.yaml): clean 1.00 / 0.98 / 0.74
+  gcbc: stack_gcbc
+  full: stack_full       # Hyper-GoalNet full, cube-locating encoder without camera augmentation (clean frames only)
 drawer:
   gcbc: drawer_gcbc
 sweep:
+  # the GCBC stays the default: its lead at d0 is more than seed noise (over two full and three GCBC training seeds
+  # of the cube-locating recipe, 0.91 against 0.99 pooled, p = 0.004, every GCBC seed above every full seed;
+  # bench/seed_table.py, docs/results.md "Over training seeds"); at d1 and d2 the two are not told apart
   gcbc: sweep_gcbc
   full: sweep_full       # Hyper-GoalNet (training seed 1), ahead of the GCBC at d1 (hypergoal-run --variant full)
