@@ -40,7 +40,7 @@ ORDER = ["gcbcstrong", "gcbcstrongs1", "goalstrong", "goalstrongs1", "goalstrong
          "gcbcsharp2200e48", "gcbcsharpeps", "full", "gcbc", "gcbccal", "goal", "hyperzero", "noshaping", "gcbcmisscal", "gcbcmiss", "gcbcmiss12",
          "gcbc2200e48cal", "gcbc2200e48", "gcbce48cal", "gcbc1400e48", "gcbc1400", "gcbc2200", "gcbce48", "gcbcpre12",
          "gcbccam", "fullk1", "gcbck1", "goalk1", "hyperzerok1", "d0onlyk8"]
-NAMES = {"gcbcstrong": "**GCBC, strong camera augmentation** (stack_strong.yaml)",
+NAMES = {"gcbcstrong": "**GCBC, strong camera augmentation** (stack_strong.yaml; pick_place task_chunk8_sharp_aug_strong.yaml)",
          "gcbcstrongs1": "GCBC, strong camera augmentation, training seed 1",
          "goalstrong": "**Hyper-GoalNet G, strong camera augmentation**",
          "goalstrongs1": "Hyper-GoalNet G, strong camera augmentation, training seed 1",

@@ -2,12 +2,15 @@
 # when neither --bundle nor --variant is given. Each folder is a hypergoal-export bundle; its manifest.yaml says what
 # it was trained on; why each was chosen: docs/results.md (reports in docs/results/).
 pick_place:
-  gcbc: pick_place_gcbc
-  # Hyper-GoalNet on the camera-augmented recipe (600 demos, one training seed). The GCBC above stays the default:
-  # it leads at d2 (0.90 against 0.64 / 0.60), a gap about as large as one training seed can move a full model (0.28
-  # on sweep), so whether the lead is more than seed noise is not established
-  full: pick_place_full  # 1.00 / 0.88 / 0.64
-  goal: pick_place_goal  # G-variant (weights once per goal): 1.00 / 0.96 / 0.60
+  # Hyper-GoalNet's G-variant (weights once per goal) of the strong camera augmentation
+  # (config/train/task_chunk8_sharp_aug_strong.yaml, 600 demos, one training seed) is the default: 1.00 / 0.98 / 0.72,
+  # 0.96 at d0 under --perturb camera and 0.86 under camera:strong. The GCBC below leads it at d2 with clean frames
+  # (0.90 against 0.72; 12 : 3 rollouts, p = 0.035), but with one training seed of each, on other data (2200 demos,
+  # 48 policy epochs, no camera augmentation), so the lead is not shown to be more than seed noise; under
+  # --perturb camera at d0 that GCBC solves 0.36 (docs/results.md)
+  goal: pick_place_goal
+  gcbc: pick_place_gcbc  # cube-locating encoder, 2200 demos, clean frames only: 0.98 / 0.96 / 0.90
+  full: pick_place_full  # Hyper-GoalNet full, the milder camera augmentation (task_chunk8_sharp_aug.yaml): 1.00 / 0.88 / 0.64
 stack:
   # Hyper-GoalNet's G-variant (weights once per goal) on the strong camera augmentation's encoder is the default:
   # over two training seeds each it is level with the GCBC (0.84 against 0.86 pooled over d0-d2, p = 0.42;

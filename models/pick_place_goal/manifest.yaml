@@ -4,15 +4,15 @@ variant: goal
 conditioning: per_goal
 opset: 17
 exporter: torchscript
-created_utc: '2026-12-15T14:46:02+00:00'
+created_utc: '2026-12-25T03:35:22+00:00'
 checkpoint:
   file: model.pt
-  sha256: f62b2d846432689034a3c8dc5bd56ee0515b7c75b4526c2e47cce222af2bed2d
+  sha256: 1782571afb2295eae0a3e7cf6c8b589d180da368287ac1765692c1fd2223f0ef
   seed: 0
   progress:
     stage: 3
     epoch: 12
-    step: 3756
+    step: 3780
 training:
   tasks:
   - pick_place
@@ -21,7 +21,7 @@ training:
   - d1
   - d2
   demos: 600
-  frames: 88874
+  frames: 89425
 graphs:
   encoder:
     file: encoder.onnx
@@ -96,23 +96,23 @@ proprio:
   - joint7
   - gripper
   mean:
-  - -0.0023773799184709787
-  - 0.11535564064979553
-  - 0.0005878230440430343
-  - -2.3771562576293945
-  - -0.00011906465806532651
-  - 0.9249480366706848
-  - -0.009599713608622551
-  - 0.8069928884506226
+  - -0.0005256483564153314
+  - 0.11695019900798798
+  - 0.0018242310034111142
+  - -2.37620210647583
+  - -0.0007193920901045203
+  - 0.9266136884689331
+  - -0.009525042027235031
+  - 0.805573582649231
   std:
-  - 0.1844932734966278
-  - 0.2630908489227295
-  - 0.08605903387069702
-  - 0.10643863677978516
-  - 0.04176971688866615
-  - 0.2212129682302475
-  - 0.3689585030078888
-  - 0.22358620166778564
+  - 0.1868257075548172
+  - 0.26515012979507446
+  - 0.08776519447565079
+  - 0.10719587653875351
+  - 0.04334408789873123
+  - 0.22177408635616302
+  - 0.3694685101509094
+  - 0.2237030416727066
   embed_dim: 16
 action:
   dim: 8
@@ -128,23 +128,23 @@ action:
   - gripper
   units: joint targets [rad], gripper opening [0, 1]
   mean:
-  - -0.002387844491750002
-  - 0.11543098092079163
-  - 0.0006750153843313456
-  - -2.3772857189178467
-  - -0.00015791502664797008
-  - 0.9249230027198792
-  - -0.009526803158223629
-  - 0.605213463306427
+  - -0.0005973764345981181
+  - 0.1186259463429451
+  - 0.001853153225965798
+  - -2.3763372898101807
+  - -0.0007214347715489566
+  - 0.9271290898323059
+  - -0.009453278966248035
+  - 0.6015059947967529
   std:
-  - 0.18489307165145874
-  - 0.26621213555336
-  - 0.08652029186487198
-  - 0.10685934126377106
-  - 0.04046110436320305
-  - 0.2228112816810608
-  - 0.36894792318344116
-  - 0.48880478739738464
+  - 0.18697866797447205
+  - 0.2667401432991028
+  - 0.08647014200687408
+  - 0.10687325149774551
+  - 0.0409831777215004
+  - 0.2228623926639557
+  - 0.36902302503585815
+  - 0.4895881116390228
   ensemble_decay: 0.1
 policy_input:
 - latent_prev
@@ -173,21 +173,65 @@ theta:
     weight_offset: 107008
     bias_offset: 123392
 goal:
-  epsilon: 1.5045843124389648
+  epsilon: 1.2515627145767212
   metric: euclidean
   hold_ticks: 3
   epsilon_source: held-out demos
   calibration:
-    epsilon: 1.5045843124389648
+    epsilon: 1.2515627145767212
     accuracy: 1.0
     recall: 1.0
     specificity: 1.0
     balanced_accuracy: 1.0
-    positives: 659
-    negatives: 5462
-    goal_distance_median: 0.017116889357566833
-    non_goal_distance_median: 5.911555767059326
+    positives: 540
+    negatives: 5472
+    goal_distance_median: 0.016641682013869286
+    non_goal_distance_median: 3.7021713256835938
     demos: 60
+    rule: epsilon maximises the worst balanced accuracy of clean, standard, standard_goal (below the clean non-goal median)
+    serves:
+    - clean
+    - standard
+    - standard_goal
+    epsilon_clean_only: 1.095423936843872
+    perturbed:
+      standard:
+        accuracy: 1.0
+        recall: 1.0
+        specificity: 1.0
+        balanced_accuracy: 1.0
+        positives: 540
+        negatives: 5472
+        goal_distance_median: 0.13057126104831696
+        non_goal_distance_median: 3.686765193939209
+      standard_goal:
+        accuracy: 1.0
+        recall: 1.0
+        specificity: 1.0
+        balanced_accuracy: 1.0
+        positives: 540
+        negatives: 5472
+        goal_distance_median: 0.10460048913955688
+        non_goal_distance_median: 3.7186288833618164
+      strong:
+        accuracy: 0.999001996007984
+        recall: 0.9888888888888889
+        specificity: 1.0
+        balanced_accuracy: 0.9944444444444445
+        positives: 540
+        negatives: 5472
+        goal_distance_median: 0.48516011238098145
+        non_goal_distance_median: 3.634671688079834
+      strong_goal:
+        accuracy: 0.9998336660013307
+        recall: 0.9981481481481481
+        specificity: 1.0
+        balanced_accuracy: 0.999074074074074
+        positives: 540
+        negatives: 5472
+        goal_distance_median: 0.5839901566505432
+        non_goal_distance_median: 3.6907765865325928
+  latent_distance_max: 18.52638816833496
 robot:
   name: panda
   joint_names:
@@ -230,21 +274,21 @@ control:
 parity:
   samples: 64 frames of 60 held-out demos
   fp32:
-    latent_max_abs: 1.9073486328125e-06
-    theta_max_abs: 7.152557373046875e-07
-    action_norm_max_abs: 3.635883331298828e-06
-    joint_max_abs_rad: 5.277842092255014e-07
-    joint_median_abs_rad: 3.184656449661816e-08
+    latent_max_abs: 1.7881393432617188e-06
+    theta_max_abs: 3.5762786865234375e-07
+    action_norm_max_abs: 2.384185791015625e-06
+    joint_max_abs_rad: 3.519277811392385e-07
+    joint_median_abs_rad: 2.5480568766056422e-08
   fp16:
-    latent_max_abs: 1.9073486328125e-06
-    theta_max_abs: 0.0002925395965576172
-    action_norm_max_abs: 0.0009658634662628174
-    joint_max_abs_rad: 0.00013296947872731835
-    joint_median_abs_rad: 1.274340320378542e-05
+    latent_max_abs: 1.7881393432617188e-06
+    theta_max_abs: 0.00033777952194213867
+    action_norm_max_abs: 0.0012645721435546875
+    joint_max_abs_rad: 0.00019016735313925892
+    joint_median_abs_rad: 1.324370259681018e-05
     limit_joint_max_abs_rad: 0.005
 camera:
-  source: '4 expert demos rendered by the simulator (pick_place: 2 d0, 1 d1, 1 d2)'
-  frames: 596
+  source: 8947 frames of 60 held-out validation demos (pick_place)
+  frames: 8947
   height_px: 128
   width_px: 128
   percentiles:
@@ -253,59 +297,61 @@ camera:
   seen:
     channel_mean:
       low:
-      - 182.5721649169922
-      - 158.76717834472657
-      - 125.96652526855469
+      - 182.9414990234375
+      - 158.86783813476563
+      - 126.03177001953125
       high:
-      - 193.61841735839843
-      - 169.9449493408203
-      - 138.7338409423828
+      - 194.4900256347656
+      - 171.28920166015624
+      - 139.50345458984376
     channel_std:
       low:
-      - 40.728659786711354
-      - 33.4102312468254
-      - 30.286255936105427
+      - 40.15761724202055
+      - 32.93847493506978
+      - 30.106683820018166
       high:
-      - 47.06197306731935
-      - 43.93900094836303
-      - 49.227476731247236
+      - 47.989006528198786
+      - 43.59442084184353
+      - 47.671833957251515
     sharpness:
-      low: 0.025831842627195973
-      high: 0.03901621843041222
+      low: 0.027010687723241653
+      high: 0.04177639277155161
     saturated_fraction:
-      low: 0.00018310546875
-      high: 0.08880615234375
+      low: 0.0
+      high: 0.08206420898437494
   augmentation:
-    brightness: 0.2
-    contrast: 0.0
-    pixel_noise_std: 4.0
+    brightness: 0.3
+    contrast: 0.2
+    pixel_noise_std: 8.0
+    white_balance: 0.1
+    blur_sigma_camera_px: 1.5
   accepted:
     channel_mean:
       low:
-      - 146.05773193359377
-      - 127.01374267578126
-      - 100.77322021484376
+      - 112.56955108642578
+      - 111.05554046630859
+      - 75.49549560546875
       high:
-      - 232.3421008300781
-      - 203.93393920898436
-      - 166.48060913085936
+      - 255.0
+      - 222.6759621582031
+      - 205.10699615478515
     channel_std:
       low:
-      - 32.58292782936908
-      - 26.728184997460318
-      - 24.229004748884343
+      - 19.284243693690836
+      - 17.08781101417313
+      - 14.237860140665207
       high:
-      - 56.615847648377496
-      - 52.87830895792674
-      - 59.20824292333545
+      - 75.54854149430773
+      - 62.31019815358529
+      - 66.39556406194886
     sharpness:
-      low: 0.025831842627195973
-      high: 0.04751651706732285
+      low: 0.00023823028083029852
+      high: 0.10141686976163772
     saturated_fraction:
-      low: 0.00018310546875
-      high: 0.08880615234375
+      low: 0.0
+      high: 0.08206420898437494
   frame_change:
-    mean_abs_median: 1.6115315755208335
-    mean_abs_p99: 4.585287068684901
+    mean_abs_median: 1.82598876953125
+    mean_abs_p99: 6.557097167968742
     identical_fraction: 0.0
     identical_run_max_frames: 1
