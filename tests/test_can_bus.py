@@ -420,9 +420,10 @@ def _commanding_arm(bridge):
 
 
 def _all_arrived(arm, sender, before: int) -> None:
-    """Every command the driver wrote has reached the arm (CanArm.commands_not_sent were never written)."""
-    expected = before + sender.sent - arm.commands_not_sent
-    wait_for(lambda: arm.control("stats")["commands_received"] == expected, f"{expected} commands at the arm",
+    """Every command the driver wrote has reached the arm (CanArm.commands_not_sent were never written). The counts
+    are read on every poll: a send that began before ``sender.go`` was cleared is counted only once it returns."""
+    expected = lambda: before + sender.sent - arm.commands_not_sent  # noqa: E731
+    wait_for(lambda: arm.control("stats")["commands_received"] == expected(), "every command written at the arm",
              poll_s=0.1)
 
 
